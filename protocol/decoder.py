@@ -1,0 +1,105 @@
+"""The push decoder: ``feed(bytes) -> frames``, whatever the chunking.
+
+It never raises on wire data.  Every byte it cannot use is counted, and every frame
+it drops is counted by cause, then it resynchronises at the next 0x00.  Its buffers
+are allocated once, so the firmware model can count them in its memory map.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from . import cobs
+from .errors import FrameError
+from .frame import Frame, parse_body
+from .limits import MAX_ENCODED_SIZE
+
+
+@dataclasses.dataclass
+class DecoderStats:
+    """Counters of the decoder; ``dropped_frames`` is the sum of the four causes."""
+
+    frames: int = 0
+    bytes_in: int = 0
+    dropped_bytes: int = 0
+    too_short: int = 0
+    too_long: int = 0
+    bad_cobs: int = 0
+    bad_crc: int = 0
+
+    @property
+    def dropped_frames(self) -> int:
+        return self.too_short + self.too_long + self.bad_cobs + self.bad_crc
+
+
+class FrameDecoder:
+    """Accumulates wire bytes and yields every frame whose COBS, length and CRC check."""
+
+    #: Bytes of fixed buffer this decoder holds: the encoded frame and its decoding
+    #: (a decoding is never longer than its encoding).
+    BUFFER_BYTES = 2 * MAX_ENCODED_SIZE
+
+    def __init__(self) -> None:
+        self._buf = bytearray(MAX_ENCODED_SIZE)
+        self._body = bytearray(MAX_ENCODED_SIZE)
+        self._len = 0
+        self._overflow_bytes = 0  # > 0 while discarding a frame too long for the buffer
+        self.stats = DecoderStats()
+
+    def reset(self) -> None:
+        """Forget a partial frame (e.g. after a reboot of the other side)."""
+        self._len = 0
+        self._overflow_bytes = 0
+
+    def feed(self, data: bytes | bytearray | memoryview) -> list[Frame]:
+        """Consume ``data``; return the frames completed by it, in order."""
+        if isinstance(data, memoryview):
+            data = data.tobytes()
+        frames: list[Frame] = []
+        self.stats.bytes_in += len(data)
+        start = 0
+        n = len(data)
+        while start < n:
+            zero = data.find(0, start)
+            end = n if zero < 0 else zero
+            self._append(data, start, end)
+            if zero < 0:
+                break
+            frame = self._finish()
+            if frame is not None:
+                frames.append(frame)
+            start = zero + 1
+        return frames
+
+    def _append(self, data: bytes | bytearray, start: int, end: int) -> None:
+        count = end - start
+        if count <= 0:
+            return
+        if self._overflow_bytes or count > MAX_ENCODED_SIZE - self._len:
+            # Longer than any valid frame: keep nothing more, count it at the delimiter.
+            self._overflow_bytes += self._len + count
+            self._len = 0
+            return
+        self._buf[self._len : self._len + count] = data[start:end]
+        self._len += count
+
+    def _drop(self, cause: str, wire_bytes: int) -> None:
+        setattr(self.stats, cause, getattr(self.stats, cause) + 1)
+        self.stats.dropped_bytes += wire_bytes + 1  # the delimiter goes with the frame
+
+    def _finish(self) -> Frame | None:
+        n, self._len = self._len, 0
+        if self._overflow_bytes:
+            self._drop("too_long", self._overflow_bytes)
+            self._overflow_bytes = 0
+            return None
+        if n == 0:
+            return None  # a lone delimiter: an idle line or a sender's resync, not an error
+        try:
+            size = cobs.decode_into(self._buf, n, self._body)
+            frame = parse_body(memoryview(self._body)[:size])
+        except FrameError as exc:
+            self._drop(exc.cause or "bad_cobs", n)
+            return None
+        self.stats.frames += 1
+        return frame

@@ -1,0 +1,409 @@
+"""The message catalogue: one declarative payload format per message type.
+
+Each message is a frozen dataclass whose ``STRUCT`` (construct) documents its payload
+bytes; ``encode_payload`` / ``decode_payload`` convert between the two and raise
+:class:`~protocol.errors.MessageError` carrying the NACK code of DESIGN section 3:
+a payload of the wrong size is BAD_LENGTH, a field beyond its range OUT_OF_RANGE,
+an unknown type UNKNOWN_TYPE.  All integers are little-endian.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import struct
+from typing import Any, ClassVar, TypeVar
+
+import construct as cs
+
+from .enums import Action, KbTable, Mode, MsgType, NackCode, Source
+from .errors import MessageError
+from .limits import ADC_MAX, MAX_CFG_CHUNK, MAX_CFG_READ, MAX_KB_ITEMS, PWM_MAX
+
+M = TypeVar("M", bound="Message")
+
+_ADC = cs.Array(4, cs.Int16ul)
+# Compiled construct parsers raise struct.error/IndexError where the interpreted
+# ones raise ConstructError; all of them mean "the bytes do not fit the format".
+_PARSE_ERRORS = (cs.ConstructError, struct.error, IndexError, ValueError, TypeError)
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class Message:
+    """Base of every message; subclasses set TYPE and STRUCT."""
+
+    TYPE: ClassVar[MsgType]
+    STRUCT: ClassVar[cs.Construct]
+
+    def check(self) -> None:
+        """Raise MessageError(OUT_OF_RANGE) when a field is beyond its range."""
+
+    @property
+    def name(self) -> str:
+        return self.TYPE.name
+
+
+_CATALOGUE: dict[int, type[Message]] = {}
+
+
+def _register(type_code: MsgType, *fields: Any) -> Any:
+    struct = cs.Struct(*fields, cs.Terminated)
+
+    def wrap(cls: type[M]) -> type[M]:
+        cls.TYPE = type_code
+        cls.STRUCT = struct.compile()
+        cls._FIELDS = tuple(f.name for f in dataclasses.fields(cls))  # type: ignore[attr-defined]
+        _CATALOGUE[type_code] = cls
+        return cls
+
+    return wrap
+
+
+def _range(name: str, value: int, lo: int, hi: int) -> None:
+    if not lo <= value <= hi:
+        raise MessageError(f"{name}={value} out of range {lo}..{hi}", NackCode.OUT_OF_RANGE)
+
+
+def _check_adc(adc: tuple[int, ...]) -> None:
+    for k, v in enumerate(adc, start=1):
+        _range(f"adc[{k}]", v, 0, ADC_MAX)
+
+
+def _enum(name: str, value: int, enum: type) -> None:
+    try:
+        enum(value)
+    except ValueError:
+        allowed = ", ".join(f"{m.value} {m.name}" for m in enum)
+        raise MessageError(f"{name}={value} is not one of {allowed}", NackCode.OUT_OF_RANGE) from None
+
+
+@_register(MsgType.PING, "nonce" / cs.Int32ul)
+@dataclasses.dataclass(frozen=True, slots=True)
+class Ping(Message):
+    nonce: int
+
+
+@_register(MsgType.PONG, "nonce" / cs.Int32ul)
+@dataclasses.dataclass(frozen=True, slots=True)
+class Pong(Message):
+    nonce: int
+
+
+@_register(MsgType.HELLO_REQ)
+@dataclasses.dataclass(frozen=True, slots=True)
+class HelloReq(Message):
+    pass
+
+
+@_register(
+    MsgType.HELLO,
+    "proto_version" / cs.Int8ul,
+    "fw_version" / cs.Int16ul,
+    "config_crc" / cs.Int32ul,
+    "ram_used" / cs.Int16ul,
+    "ram_total" / cs.Int16ul,
+    "eeprom_used" / cs.Int16ul,
+    "eeprom_total" / cs.Int16ul,
+    "mode" / cs.Int8ul,
+)
+@dataclasses.dataclass(frozen=True, slots=True)
+class Hello(Message):
+    proto_version: int
+    fw_version: int
+    config_crc: int
+    ram_used: int
+    ram_total: int
+    eeprom_used: int
+    eeprom_total: int
+    mode: int
+
+    def check(self) -> None:
+        _enum("mode", self.mode, Mode)
+
+
+@_register(MsgType.SENSORS, "t_ms" / cs.Int32ul, "adc" / _ADC)
+@dataclasses.dataclass(frozen=True, slots=True)
+class Sensors(Message):
+    t_ms: int
+    adc: tuple[int, int, int, int]
+
+    def check(self) -> None:
+        _check_adc(self.adc)
+
+
+@_register(
+    MsgType.DRIVE,
+    "t_ms" / cs.Int32ul,
+    "action" / cs.Int8ul,
+    "pwm_left" / cs.Int16sl,
+    "pwm_right" / cs.Int16sl,
+    "source" / cs.Int8ul,
+)
+@dataclasses.dataclass(frozen=True, slots=True)
+class Drive(Message):
+    t_ms: int
+    action: int
+    pwm_left: int
+    pwm_right: int
+    source: int
+
+    def check(self) -> None:
+        _enum("action", self.action, Action)
+        _range("pwm_left", self.pwm_left, -PWM_MAX, PWM_MAX)
+        _range("pwm_right", self.pwm_right, -PWM_MAX, PWM_MAX)
+        _enum("source", self.source, Source)
+
+
+@_register(MsgType.TEACH, "t_ms" / cs.Int32ul, "adc" / _ADC, "action" / cs.Int8ul)
+@dataclasses.dataclass(frozen=True, slots=True)
+class Teach(Message):
+    t_ms: int
+    adc: tuple[int, int, int, int]
+    action: int
+
+    def check(self) -> None:
+        _check_adc(self.adc)
+        _enum("action", self.action, Action)
+
+
+@_register(MsgType.HOME, "t_ms" / cs.Int32ul, "reason" / cs.Int8ul)
+@dataclasses.dataclass(frozen=True, slots=True)
+class Home(Message):
+    t_ms: int
+    reason: int
+
+
+@_register(MsgType.HOMED, "t_ms" / cs.Int32ul)
+@dataclasses.dataclass(frozen=True, slots=True)
+class Homed(Message):
+    t_ms: int
+
+
+@_register(MsgType.SET_MODE, "mode" / cs.Int8ul)
+@dataclasses.dataclass(frozen=True, slots=True)
+class SetMode(Message):
+    mode: int
+
+    def check(self) -> None:
+        _enum("mode", self.mode, Mode)
+
+
+@_register(MsgType.CFG_BEGIN, "size" / cs.Int16ul, "crc32" / cs.Int32ul)
+@dataclasses.dataclass(frozen=True, slots=True)
+class CfgBegin(Message):
+    size: int
+    crc32: int
+
+
+@_register(MsgType.CFG_DATA, "offset" / cs.Int16ul, "data" / cs.GreedyBytes)
+@dataclasses.dataclass(frozen=True, slots=True)
+class CfgData(Message):
+    offset: int
+    data: bytes
+
+    def check(self) -> None:
+        if not 1 <= len(self.data) <= MAX_CFG_CHUNK:
+            raise MessageError(
+                f"CFG_DATA carries {len(self.data)} bytes; allowed 1..{MAX_CFG_CHUNK}",
+                NackCode.BAD_LENGTH,
+            )
+
+
+@_register(MsgType.CFG_COMMIT)
+@dataclasses.dataclass(frozen=True, slots=True)
+class CfgCommit(Message):
+    pass
+
+
+@_register(MsgType.CFG_READ, "offset" / cs.Int16ul, "length" / cs.Int8ul)
+@dataclasses.dataclass(frozen=True, slots=True)
+class CfgRead(Message):
+    offset: int
+    length: int
+
+    def check(self) -> None:
+        _range("length", self.length, 1, MAX_CFG_READ)
+
+
+@_register(MsgType.CFG_BYTES, "offset" / cs.Int16ul, "data" / cs.GreedyBytes)
+@dataclasses.dataclass(frozen=True, slots=True)
+class CfgBytes(Message):
+    offset: int
+    data: bytes
+
+
+@_register(MsgType.ACK, "acked_type" / cs.Int8ul, "acked_seq" / cs.Int8ul)
+@dataclasses.dataclass(frozen=True, slots=True)
+class Ack(Message):
+    acked_type: int
+    acked_seq: int
+
+
+@_register(MsgType.NACK, "acked_type" / cs.Int8ul, "acked_seq" / cs.Int8ul, "code" / cs.Int8ul)
+@dataclasses.dataclass(frozen=True, slots=True)
+class Nack(Message):
+    acked_type: int
+    acked_seq: int
+    code: int
+
+
+# --- project-defined messages (free ranges of DESIGN section 3; docs/protocol.md) ---
+
+
+@_register(MsgType.KB_READ, "table" / cs.Int8ul, "index" / cs.Int16ul, "count" / cs.Int8ul)
+@dataclasses.dataclass(frozen=True, slots=True)
+class KbRead(Message):
+    table: int
+    index: int
+    count: int
+
+    def check(self) -> None:
+        _enum("table", self.table, KbTable)
+        _range("count", self.count, 1, MAX_KB_ITEMS)
+
+
+@_register(
+    MsgType.KB_ITEMS,
+    "table" / cs.Int8ul,
+    "index" / cs.Int16ul,
+    "total" / cs.Int16ul,
+    "words" / cs.GreedyRange(cs.Int16ul),
+)
+@dataclasses.dataclass(frozen=True, slots=True)
+class KbItems(Message):
+    table: int
+    index: int
+    total: int
+    words: tuple[int, ...]
+
+
+@_register(MsgType.KB_CLEAR)
+@dataclasses.dataclass(frozen=True, slots=True)
+class KbClear(Message):
+    pass
+
+
+@_register(MsgType.KB_WRITE, "table" / cs.Int8ul, "words" / cs.GreedyRange(cs.Int16ul))
+@dataclasses.dataclass(frozen=True, slots=True)
+class KbWrite(Message):
+    table: int
+    words: tuple[int, ...]
+
+    def check(self) -> None:
+        _enum("table", self.table, KbTable)
+        if not 1 <= len(self.words) <= MAX_KB_ITEMS:
+            raise MessageError(
+                f"KB_WRITE carries {len(self.words)} words; allowed 1..{MAX_KB_ITEMS}",
+                NackCode.BAD_LENGTH,
+            )
+        for w in self.words:
+            _range("word", w, 1, 0xFFF)
+
+
+@_register(MsgType.KB_SAVE)
+@dataclasses.dataclass(frozen=True, slots=True)
+class KbSave(Message):
+    pass
+
+
+@_register(MsgType.STATUS_REQ)
+@dataclasses.dataclass(frozen=True, slots=True)
+class StatusReq(Message):
+    pass
+
+
+@_register(
+    MsgType.TELEMETRY,
+    "t_ms" / cs.Int32ul,
+    "mode" / cs.Int8ul,
+    "examples_pos" / cs.Int16ul,
+    "examples_neg" / cs.Int16ul,
+    "hypotheses_pos" / cs.Int16ul,
+    "hypotheses_neg" / cs.Int16ul,
+    "unknown_states" / cs.Int32ul,
+    "homes" / cs.Int16ul,
+    "table_full" / cs.Int16ul,
+    "rx_bad_frames" / cs.Int16ul,
+    "rx_dropped_bytes" / cs.Int32ul,
+    "rx_overflow" / cs.Int16ul,
+    "tx_overflow" / cs.Int16ul,
+    "nacks" / cs.Int16ul,
+    "flash_status" / cs.Int8ul,
+    "ram_used" / cs.Int16ul,
+)
+@dataclasses.dataclass(frozen=True, slots=True)
+class Telemetry(Message):
+    t_ms: int
+    mode: int
+    examples_pos: int
+    examples_neg: int
+    hypotheses_pos: int
+    hypotheses_neg: int
+    unknown_states: int
+    homes: int
+    table_full: int
+    rx_bad_frames: int
+    rx_dropped_bytes: int
+    rx_overflow: int
+    tx_overflow: int
+    nacks: int
+    flash_status: int
+    ram_used: int
+
+
+@_register(
+    MsgType.EVENT,
+    "t_ms" / cs.Int32ul,
+    "kind" / cs.Int8ul,
+    "sign" / cs.Int8ul,
+    "rule" / cs.Int8ul,
+    "word" / cs.Int16ul,
+)
+@dataclasses.dataclass(frozen=True, slots=True)
+class Event(Message):
+    t_ms: int
+    kind: int
+    sign: int
+    rule: int
+    word: int
+
+
+def message_class(type_code: int) -> type[Message]:
+    """The class of a message type; MessageError(UNKNOWN_TYPE) for others."""
+    try:
+        return _CATALOGUE[type_code]
+    except KeyError:
+        raise MessageError(f"unknown message type 0x{type_code:02X}", NackCode.UNKNOWN_TYPE) from None
+
+
+def catalogue() -> dict[int, type[Message]]:
+    """Every known message type and its class (a copy)."""
+    return dict(_CATALOGUE)
+
+
+def encode_payload(msg: Message) -> bytes:
+    """The payload bytes of ``msg`` (range-checked first)."""
+    msg.check()
+    values = {name: getattr(msg, name) for name in msg._FIELDS}  # type: ignore[attr-defined]
+    try:
+        return msg.STRUCT.build(values)
+    except (*_PARSE_ERRORS, OverflowError) as exc:
+        raise MessageError(f"{msg.name}: cannot encode {values}: {exc}", NackCode.OUT_OF_RANGE) from exc
+
+
+def decode_payload(type_code: int, payload: bytes) -> Message:
+    """Parse ``payload`` as a message of ``type_code`` and range-check it."""
+    cls = message_class(type_code)
+    try:
+        parsed = cls.STRUCT.parse(payload)
+    except _PARSE_ERRORS as exc:
+        raise MessageError(
+            f"{cls.TYPE.name}: payload of {len(payload)} bytes does not fit its format",
+            NackCode.BAD_LENGTH,
+        ) from exc
+    values = {}
+    for name in cls._FIELDS:  # type: ignore[attr-defined]
+        v = parsed[name]
+        values[name] = tuple(v) if isinstance(v, list) else v
+    msg = cls(**values)
+    msg.check()
+    return msg
