@@ -18,8 +18,11 @@ def encoded_size(n: int) -> int:
 def encode(data: bytes | bytearray) -> bytes:
     """COBS-encode ``data``; the result contains no 0x00.
 
-    Byte-identical to the reference algorithm (Cheshire and Baker): a block of 254
-    non-zero bytes gets code 0xFF and starts a new block, even at the very end.
+    Canonical COBS, byte-identical to the examples of the COBS literature (Wikipedia)
+    and to the common codecs (e.g. the ``cobs`` package): a run of 254 non-zero bytes
+    gets code 0xFF and starts a new block, except at the very end of the data, where
+    no empty trailing block follows (``01..FE`` encodes as ``FF 01..FE``, not
+    ``FF 01..FE 01``).  The decoder accepts both forms.
     """
     out = bytearray()
     start = 0
@@ -32,6 +35,8 @@ def encode(data: bytes | bytearray) -> bytes:
                 out.append(0xFF)
                 out += data[start:end]
                 start = end
+                if start == n:
+                    return bytes(out)
                 continue
             out.append(end - start + 1)
             out += data[start:end]
