@@ -1,0 +1,218 @@
+"""The DJSM runtime of DESIGN section 4, variant ``paper``: decide, hold, classify.
+
+Per SENSORS frame (one control tick):
+
+* a (+)hypothesis embedded in S gives the action (source HYPOTHESIS); several with
+  different actions are settled by the config's conflict policy;
+* otherwise S is an unknown state: actions of embedded (-)hypotheses are invalid, one
+  of the rest is drawn with the seeded RNG (source RANDOM) and held until S changes
+  or the timeout runs out; then, in reinforcement mode, the example (S, C) is
+  classified by rules 1-5 with the target function T and stored.
+* rule 5 (S unchanged at the timeout) also sends HOME and drives nothing (source
+  WAITING_HOME) until the host answers HOMED.
+
+Time is the ``t_ms`` of the frames (the robot's clock as the host stamps it), so a
+run is decided by its frames alone.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+from protocol import (
+    MOVES,
+    Action,
+    ConflictPolicy,
+    Drive,
+    Event,
+    EventKind,
+    FirmwareConfig,
+    Home,
+    HomeReason,
+    Message,
+    Mode,
+    Sign,
+    Source,
+)
+from protocol.words import C_BITS, C_MASK, S_MASK, action_bit, make_word, seen_mask, word_action
+
+from .knowledge import KnowledgeBase
+from .rng import XorShift32
+from .sensing import LineSensors
+
+Emit = Callable[[Message], None]
+
+#: No pending example.
+NONE = -1
+
+
+def _popcount(x: int) -> int:
+    return bin(x).count("1")
+
+
+class Learner:
+    """Mode machine and DJSM decision/classification over one knowledge base."""
+
+    def __init__(self, config: FirmwareConfig, kb: KnowledgeBase, emit: Emit) -> None:
+        self.kb = kb
+        self.emit = emit
+        self.truth_table = config.target_table
+        self.timeout_ms = config.timeout_ms
+        self.conflict = config.conflict
+        self.pwm: Sequence[tuple[int, int]] = ((0, 0), *config.pwm)  # index = Action
+        self.sensors = LineSensors(config.threshold_on, config.threshold_off)
+        self.rng = XorShift32(config.seed)
+        self.mode = int(config.boot_mode)
+        self.unknown_states = 0
+        self.homes = 0
+        self.last_t_ms = NONE
+        self.t_ms = 0
+        self._clear_hold()
+        self.waiting_home = False
+        kb.on_hypothesis = self._hypothesis_added
+
+    # --- mode -------------------------------------------------------------------
+
+    def set_mode(self, mode: int, t_ms: int) -> None:
+        self.mode = mode
+        self._clear_hold()
+        self.waiting_home = False
+        self.emit(Event(t_ms, EventKind.MODE, 0, mode, 0))
+
+    def homed(self) -> None:
+        """The host has put the robot back home (rule 5 is over)."""
+        self.waiting_home = False
+        self._clear_hold()
+
+    def _clear_hold(self) -> None:
+        self.hold_s = NONE
+        self.hold_action = 0
+        self.hold_t0 = 0
+
+    # --- ticks ------------------------------------------------------------------
+
+    def on_sensors(self, t_ms: int, adc: Sequence[int]) -> Drive:
+        """One control tick in modes idle, reinforcement and work."""
+        self.t_ms = t_ms
+        s = self.sensors.update(adc)
+        mode = self.mode
+        if mode == Mode.IDLE or mode == Mode.LEARN_TEACHER:
+            return self._drive(t_ms, Action.STOP, Source.IDLE)
+        if self.waiting_home:
+            return self._drive(t_ms, Action.STOP, Source.WAITING_HOME)
+        learning = mode == Mode.LEARN_RL
+        if self.hold_s != NONE:
+            if s != self.hold_s:
+                if learning:
+                    self._classify(self.hold_s, self.hold_action, s, t_ms)
+                self._clear_hold()
+            elif t_ms - self.hold_t0 >= self.timeout_ms:
+                if learning:
+                    return self._rule5(t_ms)
+                self._clear_hold()  # work mode: draw again, nobody to send home
+            else:
+                return self._drive(t_ms, self.hold_action, Source.RANDOM)
+        action = self.decide(s)
+        if action:
+            return self._drive(t_ms, action, Source.HYPOTHESIS)
+        self.unknown_states += 1
+        action = self.draw(s)
+        self.hold_s, self.hold_action, self.hold_t0 = s, action, t_ms
+        return self._drive(t_ms, action, Source.RANDOM)
+
+    def on_teach(self, t_ms: int, adc: Sequence[int], action: int) -> Drive:
+        """Teacher mode: the teacher's action is a (+)example and is driven."""
+        self.t_ms = t_ms
+        s = self.sensors.update(adc)
+        if action != Action.STOP:
+            # Duplicates are the rule here (one TEACH per tick): report only news.
+            self._store(Sign.POS, make_word(s, action), 0, t_ms, report_duplicate=False)
+        return self._drive(t_ms, action, Source.TEACHER)
+
+    def _drive(self, t_ms: int, action: int, source: int) -> Drive:
+        left, right = self.pwm[action]
+        return Drive(t_ms, action, left, right, source)
+
+    # --- DJSM -------------------------------------------------------------------
+
+    def decide(self, s: int) -> int:
+        """The action of the embedded (+)hypotheses under the conflict policy, or 0."""
+        best_word = best_rank = 0
+        votes = [0, 0, 0, 0, 0]
+        embedded = []
+        policy = self.conflict
+        for h in self.kb.hypotheses(Sign.POS):
+            hs = (h >> C_BITS) & S_MASK
+            if hs & s != hs:
+                continue
+            if policy == ConflictPolicy.FIRST:
+                return word_action(h)
+            if policy == ConflictPolicy.SPECIFIC:
+                rank = _popcount(hs)
+                if rank > best_rank:
+                    best_rank, best_word = rank, h
+            elif policy == ConflictPolicy.VOTE:
+                a = word_action(h)
+                votes[a] += 1
+                if not best_word:
+                    best_word = h
+                embedded.append(a)
+            else:
+                embedded.append(word_action(h))
+        if policy == ConflictPolicy.VOTE and embedded:
+            top = max(votes)
+            for a in embedded:  # oldest first: ties go to the oldest hypothesis
+                if votes[a] == top:
+                    return a
+        if policy == ConflictPolicy.RANDOM and embedded:
+            return embedded[self.rng.below(len(embedded))]
+        return word_action(best_word) if best_word else 0
+
+    def invalid_bits(self, s: int) -> int:
+        """C bits of the embedded (-)hypotheses: actions that led nowhere before."""
+        bits = 0
+        for h in self.kb.hypotheses(Sign.NEG):
+            hs = (h >> C_BITS) & S_MASK
+            if hs & s == hs:
+                bits |= h & C_MASK
+        return bits
+
+    def draw(self, s: int) -> int:
+        """A uniformly random valid move for an unknown state.
+
+        When every move is invalid the paper is silent; all four are drawn from then,
+        so learning can go on (documented in docs/djsm.md).
+        """
+        invalid = self.invalid_bits(s)
+        valid = [a for a in MOVES if not invalid & action_bit(a)] or list(MOVES)
+        return valid[self.rng.below(len(valid))]
+
+    def target(self, s: int) -> bool:
+        return bool((self.truth_table >> seen_mask(s)) & 1)
+
+    def _classify(self, s0: int, action: int, s1: int, t_ms: int) -> None:
+        """Rules 1-4: S changed from s0 to s1 while ``action`` was held."""
+        t0, t1 = self.target(s0), self.target(s1)
+        if not t0:
+            rule, sign = (2, Sign.POS) if t1 else (1, Sign.NEG)
+        else:
+            rule, sign = (4, Sign.POS) if t1 else (3, Sign.POS)
+        self._store(sign, make_word(s0, action), rule, t_ms)
+
+    def _rule5(self, t_ms: int) -> Drive:
+        self._store(Sign.NEG, make_word(self.hold_s, self.hold_action), 5, t_ms)
+        self._clear_hold()
+        self.waiting_home = True
+        self.homes += 1
+        self.emit(Home(t_ms, HomeReason.TIMEOUT))
+        return self._drive(t_ms, Action.STOP, Source.WAITING_HOME)
+
+    def _store(self, sign: int, word: int, rule: int, t_ms: int, report_duplicate: bool = True) -> None:
+        result = self.kb.add_example(sign, word)
+        if result.duplicate and not report_duplicate:
+            return
+        kind = EventKind.DUPLICATE if result.duplicate else EventKind.EXAMPLE
+        self.emit(Event(t_ms, kind, sign, rule, word))
+
+    def _hypothesis_added(self, sign: int, word: int) -> None:
+        self.emit(Event(self.t_ms, EventKind.HYPOTHESIS, sign, 0, word))

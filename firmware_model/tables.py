@@ -1,0 +1,67 @@
+"""Fixed-capacity word tables: the DJSM fact and hypothesis bases live in these.
+
+A table is allocated once with its capacity and never grows; ``append`` on a full
+table returns False and the caller reports it.  Membership uses ``array.index`` so
+the linear scan a small MCU would do runs at C speed here.
+"""
+
+from __future__ import annotations
+
+from array import array
+from collections.abc import Iterator
+
+
+class WordTable:
+    """An append-only array of 16-bit words with a fixed capacity."""
+
+    __slots__ = ("capacity", "count", "_words")
+
+    def __init__(self, capacity: int) -> None:
+        self.capacity = capacity
+        self.count = 0
+        self._words = array("H", bytes(2 * capacity))
+
+    def __len__(self) -> int:
+        return self.count
+
+    def __iter__(self) -> Iterator[int]:
+        words = self._words
+        for i in range(self.count):
+            yield words[i]
+
+    def __getitem__(self, i: int) -> int:
+        if not 0 <= i < self.count:
+            raise IndexError(i)
+        return self._words[i]
+
+    def words(self) -> list[int]:
+        return self._words[: self.count].tolist()
+
+    def __contains__(self, word: int) -> bool:
+        if not self.count:
+            return False
+        try:
+            self._words.index(word, 0, self.count)
+        except ValueError:
+            return False
+        return True
+
+    @property
+    def full(self) -> bool:
+        return self.count >= self.capacity
+
+    def append(self, word: int) -> bool:
+        if self.count >= self.capacity:
+            return False
+        self._words[self.count] = word
+        self.count += 1
+        return True
+
+    def remove_at(self, i: int) -> None:
+        """Drop entry ``i`` keeping the order of the rest (improved variants retract)."""
+        words = self._words
+        words[i : self.count - 1] = words[i + 1 : self.count]
+        self.count -= 1
+
+    def clear(self) -> None:
+        self.count = 0

@@ -1,0 +1,78 @@
+"""The UART driver: fixed receive and transmit rings over a pyserial-like port.
+
+``service_rx`` plays the receive interrupt: it moves what the port has into the RX
+ring and counts what does not fit as an overrun (a real UART would lose it too).
+Frames to send go whole into the TX ring; when it has no room the driver first waits
+for the ring to drain (as firmware blocks on a busy UART), so a frame is lost only
+if it is larger than the ring.  ``flush_tx`` hands the ring to the port at the end
+of each superloop pass.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+from . import memory_map as mm
+
+
+class Port(Protocol):
+    """The subset of pyserial's ``Serial`` the firmware uses."""
+
+    @property
+    def in_waiting(self) -> int: ...
+
+    def read(self, size: int = 1) -> bytes: ...
+
+    def write(self, data: bytes) -> int | None: ...
+
+
+class Uart:
+    def __init__(self, port: Port) -> None:
+        self.port = port
+        self._rx = bytearray(mm.UART_RX_RING)
+        self._rx_len = 0
+        self._tx = bytearray(mm.UART_TX_RING)
+        self._tx_len = 0
+        self.rx_overflow = 0  # bytes lost because the RX ring was full
+        self.tx_overflow = 0  # frames dropped because they exceed the TX ring
+        self.bytes_rx = 0
+        self.bytes_tx = 0
+
+    def service_rx(self, first: bytes = b"") -> None:
+        """Pull pending bytes (plus ``first``, already read by a blocking wait)."""
+        waiting = self.port.in_waiting
+        data = first + self.port.read(waiting) if waiting else first
+        if not data:
+            return
+        self.bytes_rx += len(data)
+        room = mm.UART_RX_RING - self._rx_len
+        if len(data) > room:
+            self.rx_overflow += len(data) - room
+            data = data[:room]
+        self._rx[self._rx_len : self._rx_len + len(data)] = data
+        self._rx_len += len(data)
+
+    def take_rx(self) -> bytes:
+        """Everything in the RX ring, which is then empty."""
+        data = bytes(self._rx[: self._rx_len])
+        self._rx_len = 0
+        return data
+
+    def queue(self, wire: bytes) -> bool:
+        """Put one encoded frame into the TX ring; False (counted) when it cannot fit."""
+        n = len(wire)
+        if n > mm.UART_TX_RING - self._tx_len:
+            self.flush_tx()
+            if n > mm.UART_TX_RING:
+                self.tx_overflow += 1
+                return False
+        self._tx[self._tx_len : self._tx_len + n] = wire
+        self._tx_len += n
+        return True
+
+    def flush_tx(self) -> None:
+        if self._tx_len:
+            data = bytes(self._tx[: self._tx_len])
+            self._tx_len = 0
+            self.port.write(data)
+            self.bytes_tx += len(data)

@@ -1,0 +1,27 @@
+"""The one exception tree of the host package."""
+
+from __future__ import annotations
+
+
+class HostError(Exception):
+    """Base of every error raised by :mod:`host`; its text is one sentence for the user."""
+
+
+class LinkError(HostError):
+    """The serial link failed: no reply within the retries, port gone, bad answer."""
+
+
+class NackError(LinkError):
+    """The firmware refused a command; ``code`` is the NACK code."""
+
+    def __init__(self, text: str, code: int) -> None:
+        super().__init__(text)
+        self.code = code
+
+
+class FirmwareProcessError(HostError):
+    """The firmware process did not start, did not say HELLO, or died."""
+
+
+class UsageError(HostError):
+    """Bad input from the user (a track, a target, an option); nothing was sent."""

@@ -1,0 +1,283 @@
+"""One run of DESIGN section 6: configure, train, evaluate, report, as a pure function.
+
+``run_experiment(spec)`` depends on nothing but its :class:`RunSpec` (and, for a user's
+``--port``, the firmware on the other end): the same spec gives the same knowledge
+base and the same JSON apart from the ``timing`` block.  Sweeps map it over seeds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import tempfile
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+from protocol import (
+    Action,
+    ConflictPolicy,
+    Drive,
+    FirmwareConfig,
+    Hello,
+    HelloReq,
+    KbClear,
+    Mode,
+    Source,
+    TargetExpressionError,
+    Variant,
+    compile_target,
+)
+from protocol.words import format_word
+from sim import EdgeFollower, LineWorld, Observation, SimError, Track, WorldConfig, load_track
+from sim.evaluation import evaluation_starts, run_start, teacher_two_lap_seconds
+
+from . import flasher
+from .errors import UsageError
+from .firmware_process import FirmwareProcess, InProcessFirmware
+from .link import Link
+from .session import Session
+from .transports import open_port
+
+#: Training stops after this much simulated time even when learning is not complete.
+DEFAULT_MAX_TRAIN_S = 300.0
+DEFAULT_TRACK = "oval"
+DEFAULT_VARIANT = "paper"
+RUN_MODES = ("rl", "teacher")
+
+TickCallback = Callable[[str, Session, Observation, Drive], None]
+
+
+@dataclasses.dataclass(frozen=True)
+class RunSpec:
+    """Everything that decides a run."""
+
+    target: str = "P2"
+    seed: int = 1
+    track: str = DEFAULT_TRACK
+    variant: str = DEFAULT_VARIANT
+    mode: str = "rl"
+    conflict: str = "specific"
+    max_train_s: float = DEFAULT_MAX_TRAIN_S
+    timeout_ms: int = FirmwareConfig.timeout_ms
+
+    def firmware_config(self) -> FirmwareConfig:
+        """The config image this run uploads (UsageError for a bad value)."""
+        try:
+            compile_target(self.target)
+        except TargetExpressionError as exc:
+            raise UsageError(str(exc)) from exc
+        return FirmwareConfig(
+            target=self.target,
+            seed=self.seed,
+            variant=_choice("variant", self.variant, Variant),
+            conflict=_choice("conflict policy", self.conflict, ConflictPolicy),
+            timeout_ms=self.timeout_ms,
+        )
+
+    def load_track(self) -> Track:
+        try:
+            return load_track(self.track)
+        except SimError as exc:
+            raise UsageError(str(exc)) from exc
+
+    def check(self) -> None:
+        if self.mode not in RUN_MODES:
+            raise UsageError(f"mode {self.mode!r} is not one of {', '.join(RUN_MODES)}")
+        if not 0 <= self.seed <= 0xFFFFFFFF:
+            raise UsageError(f"seed {self.seed} out of range 0..4294967295")
+        self.firmware_config().validate()
+        self.load_track()
+
+
+def _choice(what: str, name: str, enum: Any) -> int:
+    try:
+        return enum[name.upper()]
+    except KeyError:
+        allowed = ", ".join(m.name.lower() for m in enum)
+        raise UsageError(f"{what} {name!r} is not one of {allowed}") from None
+
+
+def move_pwm(config: FirmwareConfig) -> dict[str, tuple[int, int]]:
+    return dict(zip("FBLR", config.pwm))
+
+
+@functools.lru_cache(maxsize=64)
+def _teacher_reference_s(track: Track, pwm: tuple[tuple[int, int], ...]) -> float:
+    return teacher_two_lap_seconds(track, dict(zip("FBLR", pwm)))
+
+
+def evaluation_limit_s(track: Track, config: FirmwareConfig) -> float:
+    """DESIGN section 5: three times the built-in teacher's time for two laps."""
+    return 3.0 * _teacher_reference_s(track, tuple(config.pwm))
+
+
+# --- where the firmware is -----------------------------------------------------------
+
+
+@contextmanager
+def firmware_link(where: str, flash: str | None = None) -> Iterator[Link]:
+    """``subprocess`` (own process on a new pty), ``inprocess``, or a device/URL."""
+    with tempfile.TemporaryDirectory(prefix="djsm-") as tmp:
+        flash_path = flash or str(Path(tmp) / "robot.flash")
+        if where == "subprocess":
+            with FirmwareProcess(flash_path) as link:
+                yield link
+        elif where == "inprocess":
+            with InProcessFirmware(flash_path) as link:
+                yield link
+        else:
+            port = open_port(where)
+            try:
+                link = Link(port)
+                link.request(HelloReq(), lambda m: isinstance(m, Hello), "HELLO")
+                yield link
+            finally:
+                port.close()
+
+
+# --- the phases ---------------------------------------------------------------------
+
+
+def train(session: Session, spec: RunSpec, on_tick: TickCallback | None = None) -> dict[str, Any]:
+    """Train until a whole lap passes without an unknown state (or a new example, for
+    the teacher), or until ``max_train_s`` of simulated time."""
+    world, track = session.world, session.track
+    teacher = EdgeFollower() if spec.mode == "teacher" else None
+    if teacher is None:
+        obs = world.reset(seed=spec.seed)
+        session.set_mode(Mode.LEARN_RL)
+    else:
+        # The teacher follows the line; it starts on it, where evaluation starts.
+        obs = world.reset(seed=spec.seed, pose=evaluation_starts(track)[0])
+        session.set_mode(Mode.LEARN_TEACHER)
+    cap_ms = int(spec.max_train_s * 1000)
+    mark: float | None = obs.progress_m
+    examples_seen = 0
+    laps = 0.0
+    start_t = obs.t_ms
+    complete = False
+    while obs.t_ms - start_t < cap_ms:
+        homes = session.counters.homes
+        action = Action[teacher(obs.adc)] if teacher is not None else None
+        drive = session.tick(obs, action)
+        if on_tick:
+            on_tick("training", session, obs, drive)
+        if session.counters.homes != homes:
+            laps += abs(obs.progress_m) / track.length
+            mark = None  # progress restarts at home; measure from the next tick
+        elif teacher is not None:
+            learned = session.counters.examples_pos
+            if learned != examples_seen or mark is None:
+                examples_seen, mark = learned, obs.progress_m
+        elif drive.source == Source.RANDOM or mark is None:
+            mark = obs.progress_m
+        if mark is not None and abs(obs.progress_m - mark) >= track.length:
+            complete = True
+            break
+        obs = world.step(drive.pwm_left, drive.pwm_right)
+    laps += abs(obs.progress_m) / track.length
+    return {
+        "sim_seconds": round((obs.t_ms - start_t) / 1000.0, 3),
+        "laps": round(laps, 3),
+        "complete": complete,
+    }
+
+
+def evaluate(session: Session, config: FirmwareConfig, on_tick: TickCallback | None = None) -> dict[str, Any]:
+    """DESIGN section 5 in work mode: four starts on the line; good when all pass."""
+    world, track = session.world, session.track
+    limit = evaluation_limit_s(track, config)
+
+    def controller(obs: Observation) -> tuple[int, int]:
+        drive = session.tick(obs)
+        if on_tick:
+            on_tick("evaluation", session, obs, drive)
+        return drive.pwm_left, drive.pwm_right
+
+    starts = []
+    for pose in evaluation_starts(track):
+        session.set_mode(Mode.WORK)
+        result = run_start(world, controller, pose, limit)
+        starts.append({
+            "passed": result.passed,
+            "laps": round(result.laps, 3),
+            "sim_seconds": round(result.sim_seconds, 3),
+            "reason": result.reason,
+        })
+    passed = sum(s["passed"] for s in starts)
+    return {
+        "starts_passed": passed,
+        "laps": round(sum(abs(s["laps"]) for s in starts), 3),
+        "time_limit_s": round(limit, 3),
+        "starts": starts,
+    }
+
+
+def run_experiment(spec: RunSpec, where: str = "subprocess", flash: str | None = None,
+                   on_tick: TickCallback | None = None, world_config: WorldConfig = WorldConfig()) -> dict[str, Any]:
+    """Configure the firmware, train, evaluate; the JSON of DESIGN section 6."""
+    spec.check()
+    config = spec.firmware_config()
+    track = spec.load_track()
+    wall0 = time.perf_counter()
+    with firmware_link(where, flash) as link:
+        hello = flasher.upload(link, config)
+        link.command(KbClear())
+        world = LineWorld(track, world_config)
+        session = Session(link, world, track)
+        wall_train = time.perf_counter()
+        training = train(session, spec, on_tick)
+        wall_eval = time.perf_counter()
+        evaluation = evaluate(session, config, on_tick)
+        wall_end = time.perf_counter()
+        session.set_mode(Mode.IDLE)
+        kb = session.read_kb()
+        status = session.status()
+        link.drain()
+        link_stats = link.stats.as_json()
+    result = "good" if evaluation["starts_passed"] == len(evaluation["starts"]) else "bad"
+    c = session.counters
+    training.update({
+        "examples_pos": len(kb.examples_pos),
+        "examples_neg": len(kb.examples_neg),
+        "homes": c.homes,
+        "unknown_states": status.unknown_states,
+        "classified": {str(rule): n for rule, n in sorted(c.rules.items())},
+        "table_full": status.table_full,
+    })
+    return {
+        "result": result,
+        "target": spec.target,
+        "seed": spec.seed,
+        "variant": spec.variant,
+        "track": track.name,
+        "mode": spec.mode,
+        "conflict": spec.conflict,
+        "positive": [format_word(w) for w in kb.hypotheses_pos],
+        "negative": [format_word(w) for w in kb.hypotheses_neg],
+        "examples": {
+            "positive": [format_word(w) for w in kb.examples_pos],
+            "negative": [format_word(w) for w in kb.examples_neg],
+        },
+        "training": training,
+        "evaluation": evaluation,
+        "link": link_stats,
+        "firmware": {
+            "ram_used": hello.ram_used,
+            "ram_total": hello.ram_total,
+            "eeprom_used": hello.eeprom_used,
+            "eeprom_total": hello.eeprom_total,
+            "config_crc": f"0x{hello.config_crc:08X}",
+            "fw_version": hello.fw_version,
+            "flash_status": status.flash_status,
+        },
+        "timing": {
+            "wall_s": round(wall_end - wall0, 3),
+            "train_wall_s": round(wall_eval - wall_train, 3),
+            "eval_wall_s": round(wall_end - wall_eval, 3),
+            "where": where if where in ("subprocess", "inprocess") else "port",
+        },
+    }

@@ -1,0 +1,110 @@
+"""Where the firmware runs: its own process on a fresh pty, or this process in memory.
+
+Both give a :class:`~host.link.Link` that has already seen the firmware's HELLO.
+The subprocess is ``python -m firmware_model --port <pty> --flash <file>``, exactly
+as a user would start it; the in-process board goes through ``firmware_model.boot``,
+the package's one public entry point, on an in-memory port.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from pathlib import Path
+from types import TracebackType
+
+import firmware_model
+from protocol import Hello
+
+from .errors import FirmwareProcessError
+from .link import Link
+from .transports.memory import memory_pair
+from .transports.pty import PtyPort
+
+BOOT_TIMEOUT_S = 20.0
+
+
+def wait_hello(link: Link, timeout: float) -> Hello:
+    msg = link.wait_for(lambda m: isinstance(m, Hello), timeout)
+    if msg is None:
+        raise FirmwareProcessError(f"the firmware sent no HELLO within {timeout:g} s of starting")
+    assert isinstance(msg, Hello)
+    return msg
+
+
+class FirmwareProcess:
+    """The firmware model as a separate process on the slave side of a new pty."""
+
+    def __init__(self, flash_path: str | Path, python: str = sys.executable) -> None:
+        self.flash_path = str(flash_path)
+        self.python = python
+        self.pty: PtyPort | None = None
+        self.proc: subprocess.Popen[bytes] | None = None
+        self.link: Link | None = None
+        self.hello: Hello | None = None
+
+    def start(self) -> Link:
+        self.pty = PtyPort()
+        cmd = [self.python, "-m", "firmware_model", "--port", self.pty.device, "--flash", self.flash_path]
+        try:
+            self.proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        except OSError as exc:
+            self.pty.close()
+            raise FirmwareProcessError(f"cannot start the firmware process: {exc}") from exc
+        self.link = Link(self.pty)
+        deadline = time.monotonic() + BOOT_TIMEOUT_S
+        while self.hello is None:
+            msg = self.link.wait_for(lambda m: isinstance(m, Hello), 0.2)
+            if isinstance(msg, Hello):
+                self.hello = msg
+            elif self.proc.poll() is not None:
+                err = self.proc.stderr.read().decode(errors="replace").strip() if self.proc.stderr else ""
+                self.stop()
+                raise FirmwareProcessError(f"the firmware process exited at boot: {err or 'no message'}")
+            elif time.monotonic() > deadline:
+                self.stop()
+                raise FirmwareProcessError(f"the firmware sent no HELLO within {BOOT_TIMEOUT_S:g} s")
+        return self.link
+
+    def stop(self) -> int | None:
+        """Stop the process (SIGTERM, then SIGKILL) and close the pty; return its exit code."""
+        code = None
+        if self.proc is not None:
+            if self.proc.poll() is None:
+                self.proc.terminate()
+                try:
+                    self.proc.wait(5)
+                except subprocess.TimeoutExpired:
+                    self.proc.kill()
+                    self.proc.wait(5)
+            code = self.proc.returncode
+            if self.proc.stderr:
+                self.proc.stderr.close()
+            self.proc = None
+        if self.pty is not None:
+            self.pty.close()
+            self.pty = None
+        return code
+
+    def __enter__(self) -> Link:
+        return self.start()
+
+    def __exit__(self, t: type[BaseException] | None, e: BaseException | None, tb: TracebackType | None) -> None:
+        self.stop()
+
+
+class InProcessFirmware:
+    """The firmware model in this process, pumped by the link between its reads."""
+
+    def __init__(self, flash_path: str | Path) -> None:
+        host_end, board_end = memory_pair()
+        self.board = firmware_model.boot(board_end, str(flash_path))
+        self.link = Link(host_end, pump=self.board.poll)
+        self.hello = wait_hello(self.link, 1.0)
+
+    def __enter__(self) -> Link:
+        return self.link
+
+    def __exit__(self, *exc: object) -> None:
+        self.board.flash.close()

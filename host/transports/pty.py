@@ -1,0 +1,90 @@
+"""A fresh virtual serial port: one pseudo-terminal, raw, 8N1.
+
+The firmware process opens the slave by its device path like any serial device;
+the host keeps the master.  The slave is set raw here, before the firmware opens
+it, so no byte the host writes early is echoed or translated by the line
+discipline, and the host keeps a slave descriptor open so the master never reads
+EIO while the firmware is (re)starting.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import select
+import struct
+import termios
+import tty
+
+from ..errors import LinkError
+
+
+class PtyPort:
+    """The master side of a pty, with the pyserial calls the host uses."""
+
+    def __init__(self) -> None:
+        self._master, self._slave = os.openpty()
+        tty.setraw(self._slave, termios.TCSANOW)
+        os.set_blocking(self._master, False)
+        self.device = os.ttyname(self._slave)
+        self.timeout: float | None = 0.05
+
+    @property
+    def in_waiting(self) -> int:
+        if self._master < 0:
+            return 0
+        raw = fcntl.ioctl(self._master, termios.FIONREAD, b"\0\0\0\0")
+        return struct.unpack("i", raw)[0]
+
+    def read(self, size: int = 1) -> bytes:
+        """Up to ``size`` bytes; waits at most ``timeout`` for the first one."""
+        if self._master < 0:
+            raise LinkError("pty is closed")
+        try:
+            return os.read(self._master, max(size, 1))
+        except BlockingIOError:
+            pass
+        except OSError as exc:
+            raise LinkError(f"pty read failed: {exc.strerror}") from exc
+        r, _, _ = select.select([self._master], [], [], self.timeout)
+        if not r:
+            return b""
+        try:
+            return os.read(self._master, max(size, 1))
+        except (BlockingIOError, InterruptedError):
+            return b""
+        except OSError as exc:
+            raise LinkError(f"pty read failed: {exc.strerror}") from exc
+
+    def write(self, data: bytes) -> int:
+        view = memoryview(data)
+        while view:
+            try:
+                n = os.write(self._master, view)
+            except BlockingIOError:
+                select.select([], [self._master], [], 1.0)
+                continue
+            except OSError as exc:
+                raise LinkError(f"pty write failed: {exc.strerror}") from exc
+            view = view[n:]
+        return len(data)
+
+    def reset_input_buffer(self) -> None:
+        while True:
+            try:
+                if not os.read(self._master, 4096):
+                    return
+            except (BlockingIOError, OSError):
+                return
+
+    def close(self) -> None:
+        for fd in (self._master, self._slave):
+            if fd >= 0:
+                os.close(fd)
+        self._master = self._slave = -1
+
+    def __enter__(self) -> "PtyPort":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
