@@ -131,13 +131,16 @@ class Board:
     # --- superloop ----------------------------------------------------------------
 
     def poll(self, first: bytes = b"") -> int:
-        """One superloop pass; returns the number of frames handled."""
-        self.uart.service_rx(first)
-        frames = self.decoder.feed(self.uart.take_rx())
-        for frame in frames:
-            self.dispatch(frame)
-        self.uart.flush_tx()
-        return len(frames)
+        """Superloop passes until the port is drained; returns the number of frames handled."""
+        handled = 0
+        uart = self.uart
+        while uart.service_rx(first):
+            first = b""
+            for frame in self.decoder.feed(uart.take_rx()):
+                self.dispatch(frame)
+                handled += 1
+        uart.flush_tx()
+        return handled
 
     def run(self, should_stop: Callable[[], bool] = lambda: False) -> None:
         """Serve the port until ``should_stop`` says so (the port's read timeout paces it)."""

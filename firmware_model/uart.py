@@ -1,7 +1,9 @@
 """The UART driver: fixed receive and transmit rings over a pyserial-like port.
 
 ``service_rx`` plays the receive interrupt: it moves what the port has into the RX
-ring and counts what does not fit as an overrun (a real UART would lose it too).
+ring, as much as the ring has room for.  The superloop drains the ring between two
+calls, which is the model of a main loop that keeps up with the line rate; bytes
+handed in beyond the room (``first``) are counted as an overrun.
 Frames to send go whole into the TX ring; when it has no room the driver first waits
 for the ring to drain (as firmware blocks on a busy UART), so a frame is lost only
 if it is larger than the ring.  ``flush_tx`` hands the ring to the port at the end
@@ -38,12 +40,13 @@ class Uart:
         self.bytes_rx = 0
         self.bytes_tx = 0
 
-    def service_rx(self, first: bytes = b"") -> None:
-        """Pull pending bytes (plus ``first``, already read by a blocking wait)."""
-        waiting = self.port.in_waiting
+    def service_rx(self, first: bytes = b"") -> int:
+        """Pull pending bytes (after ``first``, read by a blocking wait); return the count."""
+        room = mm.UART_RX_RING - self._rx_len - len(first)
+        waiting = min(self.port.in_waiting, max(room, 0))
         data = first + self.port.read(waiting) if waiting else first
         if not data:
-            return
+            return 0
         self.bytes_rx += len(data)
         room = mm.UART_RX_RING - self._rx_len
         if len(data) > room:
@@ -51,6 +54,7 @@ class Uart:
             data = data[:room]
         self._rx[self._rx_len : self._rx_len + len(data)] = data
         self._rx_len += len(data)
+        return len(data)
 
     def take_rx(self) -> bytes:
         """Everything in the RX ring, which is then empty."""
