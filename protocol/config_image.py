@@ -88,7 +88,7 @@ class FirmwareConfig:
     threshold_on: tuple[int, int, int, int] = (600, 600, 600, 600)
     threshold_off: tuple[int, int, int, int] = (400, 400, 400, 400)
     pwm: tuple[tuple[int, int], ...] = ((150, 150), (-150, -150), (0, 150), (150, 0))
-    capacity: tuple[int, int, int, int] = (48, 48, 64, 64)
+    capacity: tuple[int, int, int, int] = (32, 32, 56, 56)
 
     @property
     def target_table(self) -> int:

@@ -35,13 +35,12 @@ class DecoderStats:
 class FrameDecoder:
     """Accumulates wire bytes and yields every frame whose COBS, length and CRC check."""
 
-    #: Bytes of fixed buffer this decoder holds: the encoded frame and its decoding
-    #: (a decoding is never longer than its encoding).
-    BUFFER_BYTES = 2 * MAX_ENCODED_SIZE
+    #: Bytes of fixed buffer this decoder holds.  COBS is decoded in place: the
+    #: decoding is never longer than the encoding and never overtakes the reading.
+    BUFFER_BYTES = MAX_ENCODED_SIZE
 
     def __init__(self) -> None:
         self._buf = bytearray(MAX_ENCODED_SIZE)
-        self._body = bytearray(MAX_ENCODED_SIZE)
         self._len = 0
         self._overflow_bytes = 0  # > 0 while discarding a frame too long for the buffer
         self.stats = DecoderStats()
@@ -96,8 +95,8 @@ class FrameDecoder:
         if n == 0:
             return None  # a lone delimiter: an idle line or a sender's resync, not an error
         try:
-            size = cobs.decode_into(self._buf, n, self._body)
-            frame = parse_body(memoryview(self._body)[:size])
+            size = cobs.decode_into(self._buf, n, self._buf)
+            frame = parse_body(memoryview(self._buf)[:size])
         except FrameError as exc:
             self._drop(exc.cause or "bad_cobs", n)
             return None
