@@ -179,11 +179,12 @@ class FirmwareConfig:
                 f"config image length {header.length} (got {len(image)} bytes); expected {IMAGE_SIZE}",
                 NackCode.BAD_IMAGE,
             )
+        # The CRC first: a damaged image is BAD_CRC even where its bytes would not parse.
+        if crc32(image[:-4]) != int.from_bytes(image[-4:], "little"):
+            raise ConfigImageError("config image CRC-32 does not match its contents", NackCode.BAD_CRC)
         try:
             parsed = ConfigImage.parse(image)
-        except cs.ChecksumError as exc:
-            raise ConfigImageError("config image CRC-32 does not match its contents", NackCode.BAD_CRC) from exc
-        except cs.ConstructError as exc:
+        except (cs.ConstructError, UnicodeDecodeError) as exc:
             raise ConfigImageError(f"config image unreadable: {exc}", NackCode.BAD_IMAGE) from exc
         f = parsed.signed.value.fields
         config = cls(

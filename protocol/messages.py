@@ -15,7 +15,7 @@ from typing import Any, ClassVar, TypeVar
 
 import construct as cs
 
-from .enums import Action, KbTable, Mode, MsgType, NackCode, Source
+from .enums import Action, HomeReason, KbTable, Mode, MsgType, NackCode, Source
 from .errors import MessageError
 from .limits import ADC_MAX, MAX_CFG_CHUNK, MAX_CFG_READ, MAX_KB_ITEMS, PWM_MAX
 
@@ -171,6 +171,9 @@ class Home(Message):
     t_ms: int
     reason: int
 
+    def check(self) -> None:
+        _enum("reason", self.reason, HomeReason)
+
 
 @_register(MsgType.HOMED, "t_ms" / cs.Int32ul)
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -245,6 +248,9 @@ class Nack(Message):
     acked_seq: int
     code: int
 
+    def check(self) -> None:
+        _enum("code", self.code, NackCode)
+
 
 # --- project-defined messages (free ranges of DESIGN section 3; docs/protocol.md) ---
 
@@ -274,6 +280,13 @@ class KbItems(Message):
     index: int
     total: int
     words: tuple[int, ...]
+
+    def check(self) -> None:
+        _enum("table", self.table, KbTable)
+        if len(self.words) > MAX_KB_ITEMS:
+            raise MessageError(
+                f"KB_ITEMS carries {len(self.words)} words; at most {MAX_KB_ITEMS}", NackCode.BAD_LENGTH
+            )
 
 
 @_register(MsgType.KB_CLEAR)

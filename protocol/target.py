@@ -17,7 +17,7 @@ from collections.abc import Callable
 
 from .errors import TargetExpressionError
 
-_TOKEN = re.compile(r"\s*(?:(P[1-4])|(NOT|AND|OR|TRUE|FALSE)\b|([!&|()]))", re.IGNORECASE)
+_TOKEN = re.compile(r"\s*(?:(P[1-4])\b|(NOT|AND|OR|TRUE|FALSE)\b|([!&|()]))", re.IGNORECASE)
 _SYMBOL = {"!": "NOT", "&": "AND", "|": "OR"}
 
 Predicate = Callable[[int], bool]
