@@ -86,8 +86,9 @@ FIXED_SIZES = {
 @pytest.mark.parametrize("type_code, size", sorted(FIXED_SIZES.items()), ids=lambda v: f"{v:#04x}" if v > 20 else str(v))
 def test_fixed_size_payloads(type_code, size):
     # A payload of the right size decodes (zeros are in range for every field but
-    # CFG_READ's length, 1..200); one byte more or less is BAD_LENGTH.
-    valid = h("00 00 01") if type_code == 0x33 else bytes(size)
+    # CFG_READ's length 1..200, HOME's reason and NACK's code, both enums from 1);
+    # one byte more or less is BAD_LENGTH.
+    valid = {0x33: h("00 00 01"), 0x92: h("00 00 00 00 01"), 0xE1: h("00 00 01")}.get(type_code, bytes(size))
     assert len(valid) == size
     assert decode_payload(type_code, valid).TYPE == type_code
     assert nack_of(decode_payload, type_code, bytes(size + 1)) == NackCode.BAD_LENGTH
