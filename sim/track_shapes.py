@@ -1,0 +1,111 @@
+"""How the built-in tracks are drawn; ``python -m sim.track_shapes`` rewrites their JSON.
+
+The shipped files in ``sim/tracks/`` are what the sim loads; these builders only exist so
+the files can be regenerated and checked (a test asserts they still agree).  All three
+share the field (2.0 x 1.5 m) and electrical tape (0.02 m wide).  Curves are sampled
+about every centimetre and coordinates rounded to 0.1 mm so the JSON round-trips exactly.
+
+The home pose is off the line, inside the loop, heading at 45 degrees towards it, as in
+the paper ("the robot started moving out of the line, got into the line").
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from sim.polyline import ClosedPolyline
+from sim.track import Track, track_json
+
+FIELD = (0.0, 0.0, 2.0, 1.5)
+LINE_WIDTH_M = 0.02
+SAMPLE_M = 0.01
+HOME_OFFSET_M = 0.20
+HOME_ANGLE_RAD = math.radians(45.0)
+_DECIMALS = 4
+
+
+def _arc(cx: float, cy: float, r: float, a0: float, a1: float) -> list[tuple[float, float]]:
+    """Points of an arc from angle a0 to a1, both ends included."""
+    n = max(2, math.ceil(abs(a1 - a0) * r / SAMPLE_M))
+    return [(cx + r * math.cos(a), cy + r * math.sin(a)) for a in np.linspace(a0, a1, n + 1)]
+
+
+def _home(points: np.ndarray, s: float) -> tuple[float, float, float]:
+    """A pose HOME_OFFSET_M to the left of the centreline at s, turned right towards it."""
+    x, y, heading = ClosedPolyline(points).pose_at(s)
+    left = heading + math.pi / 2
+    return (
+        round(x + HOME_OFFSET_M * math.cos(left), _DECIMALS),
+        round(y + HOME_OFFSET_M * math.sin(left), _DECIMALS),
+        round(heading - HOME_ANGLE_RAD, 6),
+    )
+
+
+def _track(name: str, raw: list[tuple[float, float]], home_s: float) -> Track:
+    points = np.round(np.array(raw, dtype=np.float64), _DECIMALS)
+    return Track(name, LINE_WIDTH_M, points, FIELD, _home(points, home_s))
+
+
+def oval() -> Track:
+    """A stadium: two 0.8 m straights and two 0.4 m radius half circles, counter-clockwise."""
+    cx, cy, half, r = 1.0, 0.75, 0.4, 0.4
+    raw = [(cx, cy - r)]
+    raw += _arc(cx + half, cy, r, -math.pi / 2, math.pi / 2)
+    raw += _arc(cx - half, cy, r, math.pi / 2, 3 * math.pi / 2)
+    # s = 0 in the middle of the bottom straight; home 0.2 m above that straight.
+    return _track("oval", raw, home_s=-0.2)
+
+
+def corners() -> Track:
+    """A rectangle with a notch bitten out of its top: six left and two right 90° corners."""
+    raw = [
+        (1.00, 0.35),
+        (1.65, 0.35),
+        (1.65, 1.10),
+        (1.20, 1.10),
+        (1.20, 0.80),
+        (0.80, 0.80),
+        (0.80, 1.10),
+        (0.35, 1.10),
+        (0.35, 0.35),
+    ]
+    return _track("corners", raw, home_s=-0.3)
+
+
+def sbend() -> Track:
+    """A peanut r = R (1 + e cos 2φ): the waists bend right between left-bending lobes."""
+    cx, cy, radius, e = 1.0, 0.75, 0.5, 0.4
+    phi = np.linspace(-math.pi / 2, 3 * math.pi / 2, 20001)
+    r = radius * (1.0 + e * np.cos(2.0 * phi))
+    xy = np.column_stack((cx + r * np.cos(phi), cy + r * np.sin(phi)))
+    # Resample the dense curve at equal arc length so every segment is about SAMPLE_M.
+    step = np.hypot(*np.diff(xy, axis=0).T)
+    s = np.concatenate(([0.0], np.cumsum(step)))
+    n = math.ceil(s[-1] / SAMPLE_M)
+    targets = np.linspace(0.0, s[-1], n, endpoint=False)
+    raw = list(zip(np.interp(targets, s, xy[:, 0]), np.interp(targets, s, xy[:, 1]), strict=True))
+    # Home inside the right lobe, 0.2 m in from its tip (a quarter of the way round).
+    return _track("sbend", raw, home_s=s[-1] / 4)
+
+
+# Keyed in the order of BUILTIN_TRACKS (a test holds the two together).
+BUILDERS: dict[str, Callable[[], Track]] = {"oval": oval, "corners": corners, "sbend": sbend}
+
+
+def write_builtin_tracks(directory: Path) -> list[Path]:
+    """Write every built-in track's JSON into directory; returns the paths written."""
+    written = []
+    for name, build in BUILDERS.items():
+        path = directory / f"{name}.json"
+        path.write_text(track_json(build()), encoding="utf-8")
+        written.append(path)
+    return written
+
+
+if __name__ == "__main__":
+    for written_path in write_builtin_tracks(Path(__file__).with_name("tracks")):
+        print(written_path.name)
