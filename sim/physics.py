@@ -1,0 +1,140 @@
+"""Rigid-body physics of the robot on the walled field (pymunk, top-down, no gravity).
+
+The chassis is a dynamic box.  The two driven wheels and the caster are not bodies of
+their own: a kinematic "control body" is given the differential-drive velocity every
+substep and is tied to the chassis by a pivot joint at the axle (no sideways slip) and a
+gear joint (turn rate).  Both joints have ``max_bias = 0`` so they only act on velocity,
+and a force/torque limit that stands in for tyre grip.  Against a wall the joints
+saturate and the tyres slip, so a robot pushing a wall stays put instead of passing
+through it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pymunk
+
+from sim.config import WorldConfig
+from sim.errors import PoseError
+
+# pymunk's defaults assume pixel units; in metres a 0.1 slop would allow 10 cm overlap.
+_COLLISION_SLOP_M = 0.0005
+_WALL_RADIUS_M = 0.01
+
+
+class RobotPhysics:
+    """The pymunk space with the field walls and the robot; pose = axle centre + heading."""
+
+    def __init__(
+        self,
+        field: tuple[float, float, float, float],
+        config: WorldConfig,
+        pose: tuple[float, float, float],
+    ) -> None:
+        self._field = field
+        self._config = config
+        self._half_base = config.wheel_base_m / 2.0
+        front = config.chassis_forward_m + config.chassis_length_m / 2.0
+        back = config.chassis_forward_m - config.chassis_length_m / 2.0
+        half_width = config.chassis_width_m / 2.0
+        self._outline = (
+            (back, -half_width),
+            (front, -half_width),
+            (front, half_width),
+            (back, half_width),
+        )
+        self.place(*pose)
+
+    def fits(self, x: float, y: float, theta: float) -> bool:
+        """Whether the chassis at this pose lies wholly inside the field."""
+        xmin, ymin, xmax, ymax = self._field
+        c, s = math.cos(theta), math.sin(theta)
+        for lx, ly in self._outline:
+            px = x + c * lx - s * ly
+            py = y + s * lx + c * ly
+            if not (xmin < px < xmax and ymin < py < ymax):
+                return False
+        return True
+
+    def place(self, x: float, y: float, theta: float) -> None:
+        """Put the robot at rest at a pose, in a fresh space.
+
+        A fresh space drops the solver's warm-start impulses and cached contacts, so what
+        follows depends only on the pose, never on what happened before.
+        """
+        if not self.fits(x, y, theta):
+            raise PoseError(
+                f"pose ({x:.4f}, {y:.4f}, {theta:.4f}) puts the chassis outside the field "
+                f"{list(self._field)}"
+            )
+        config = self._config
+        space = pymunk.Space()
+        space.collision_slop = _COLLISION_SLOP_M
+        self._add_walls(space)
+
+        chassis = pymunk.Body()
+        box = pymunk.Poly(chassis, self._outline)
+        box.mass = config.chassis_mass_kg
+        box.friction = config.wall_friction
+        box.elasticity = 0.0
+        chassis.position = (x, y)
+        chassis.angle = theta
+        control = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        control.position = (x, y)
+        control.angle = theta
+        pivot = pymunk.PivotJoint(control, chassis, (0.0, 0.0), (0.0, 0.0))
+        pivot.max_bias = 0.0
+        pivot.max_force = config.grip_force_n
+        gear = pymunk.GearJoint(control, chassis, 0.0, 1.0)
+        gear.max_bias = 0.0
+        gear.max_force = config.grip_torque_nm
+        space.add(chassis, box, control, pivot, gear)
+
+        self._space = space
+        self._chassis = chassis
+        self._control = control
+
+    def _add_walls(self, space: pymunk.Space) -> None:
+        xmin, ymin, xmax, ymax = self._field
+        r = _WALL_RADIUS_M
+        # Centred one radius outside the field so the walls' inner faces are its edges.
+        corners = (
+            (xmin - r, ymin - r),
+            (xmax + r, ymin - r),
+            (xmax + r, ymax + r),
+            (xmin - r, ymax + r),
+        )
+        for a, b in zip(corners, corners[1:] + corners[:1], strict=True):
+            wall = pymunk.Segment(space.static_body, a, b, r)
+            wall.friction = self._config.wall_friction
+            wall.elasticity = 0.0
+            space.add(wall)
+
+    def drive(self, left_mps: float, right_mps: float) -> None:
+        """Ask for these tyre speeds during the next substep (grip permitting)."""
+        chassis = self._chassis
+        v = 0.5 * (left_mps + right_mps)
+        heading = chassis.angle
+        self._control.velocity = (v * math.cos(heading), v * math.sin(heading))
+        self._control.angular_velocity = (right_mps - left_mps) / self._config.wheel_base_m
+
+    def step(self, substep_s: float) -> None:
+        self._space.step(substep_s)
+
+    @property
+    def pose(self) -> tuple[float, float, float]:
+        """(x, y, heading) of the axle centre; heading wrapped to [-pi, pi)."""
+        chassis = self._chassis
+        x, y = chassis.position
+        theta = (chassis.angle + math.pi) % (2.0 * math.pi) - math.pi
+        return x, y, theta
+
+    def wheel_speeds(self) -> tuple[float, float]:
+        """Ground speeds of the left and right wheel contact points along the heading."""
+        chassis = self._chassis
+        vx, vy = chassis.velocity_at_local_point((0.0, 0.0))
+        heading = chassis.angle
+        forward = vx * math.cos(heading) + vy * math.sin(heading)
+        turn = chassis.angular_velocity * self._half_base
+        return forward - turn, forward + turn
