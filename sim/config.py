@@ -7,10 +7,9 @@ speed) with four reflectance sensors 7 cm ahead of the wheel axle, run at 100 Hz
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 from sim.errors import ConfigError
-
 
 # How each float setting is checked: "positive", "non-negative" or just "finite".
 _NUMBER_RULES = {
@@ -123,7 +122,3 @@ class WorldConfig:
     @property
     def substep_s(self) -> float:
         return self.dt_s / self.substeps
-
-    def to_dict(self) -> dict[str, object]:
-        """Plain values, for logs and reports."""
-        return {f.name: getattr(self, f.name) for f in fields(self)}
