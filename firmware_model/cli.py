@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 from collections.abc import Sequence
@@ -14,6 +15,7 @@ from protocol import FirmwareConfig
 from . import memory_map as mm
 from .board import Board
 from .errors import FirmwareError
+from .flash import Flash
 
 
 def build_parser(prog: str = "python -m firmware_model") -> argparse.ArgumentParser:
@@ -29,11 +31,11 @@ def main(argv: Sequence[str] | None = None, prog: str = "python -m firmware_mode
     args = build_parser(prog).parse_args(argv)
     if args.memory_map:
         capacity = FirmwareConfig().capacity
-        if args.port is None and args.flash:
-            from .flash import Flash
-
+        if os.path.exists(args.flash):  # the map of the config in that flash, else the defaults
             try:
-                capacity = Flash(args.flash).load_config().config.capacity
+                flash = Flash(args.flash)
+                capacity = flash.load_config().config.capacity
+                flash.close()
             except FirmwareError as exc:
                 print(f"error: {exc}", file=sys.stderr)
                 return 2

@@ -1,0 +1,83 @@
+"""Runs as pure functions of their spec; training and evaluation behave as DESIGN says."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from host.errors import UsageError
+from host.experiment import RunSpec, evaluation_limit_s, move_pwm, run_experiment
+from protocol import FirmwareConfig
+from protocol.words import parse_word
+from sim import BUILTIN_TRACKS, EdgeFollower, LineWorld, load_track
+from sim.evaluation import evaluation_starts, run_start
+
+RING = str(Path(__file__).parent / "data" / "ring.json")
+
+DESIGN_KEYS = {
+    "result", "target", "seed", "variant", "track", "positive", "negative",
+    "training", "evaluation", "link", "firmware",
+}
+
+
+def test_same_seed_same_json_other_seed_differs() -> None:
+    a = run_experiment(RunSpec(seed=2, track=RING, max_train_s=40), where="inprocess")
+    b = run_experiment(RunSpec(seed=2, track=RING, max_train_s=40), where="inprocess")
+    c = run_experiment(RunSpec(seed=3, track=RING, max_train_s=40), where="inprocess")
+    for r in (a, b, c):
+        r.pop("timing")
+    assert a == b
+    assert a != c
+
+
+def test_json_has_the_contract_keys() -> None:
+    r = run_experiment(RunSpec(seed=5, track=RING, max_train_s=40), where="inprocess")
+    assert DESIGN_KEYS <= r.keys()
+    assert r["result"] in ("good", "bad")
+    assert {"sim_seconds", "laps", "examples_pos", "examples_neg", "homes"} <= r["training"].keys()
+    assert {"starts_passed", "laps"} <= r["evaluation"].keys()
+    assert {"frames_tx", "frames_rx", "bytes_tx", "bytes_rx", "crc_errors", "dropped_frames"} <= r["link"].keys()
+    assert {"ram_used", "eeprom_used"} <= r["firmware"].keys()
+    assert r["firmware"]["ram_used"] <= 2048 and r["firmware"]["eeprom_used"] <= 1024
+    for w in r["positive"] + r["negative"]:
+        assert len(w) == 13 and w[8] == " "
+        parse_word(w)
+    assert (r["result"] == "good") == (r["evaluation"]["starts_passed"] == 4)
+    assert r["training"]["examples_pos"] == len(r["examples"]["positive"])
+
+
+def test_teacher_mode_learns_only_positive_examples() -> None:
+    r = run_experiment(RunSpec(seed=1, track=RING, mode="teacher", max_train_s=40), where="inprocess")
+    assert r["training"]["examples_pos"] > 0
+    assert r["training"]["examples_neg"] == 0 and r["negative"] == []
+    assert r["training"]["homes"] == 0
+
+
+@pytest.mark.parametrize("track", BUILTIN_TRACKS)
+def test_builtin_teacher_is_good_with_the_firmware_moves(track: str) -> None:
+    """DESIGN section 5's sanity check, with the PWM the firmware's defaults drive."""
+    t = load_track(track)
+    config = FirmwareConfig()
+    pwm = move_pwm(config)
+    teacher = EdgeFollower()
+    world = LineWorld(t)
+    limit = evaluation_limit_s(t, config)
+    for pose in evaluation_starts(t):
+        result = run_start(world, lambda obs: pwm[teacher(obs.adc)], pose, limit)
+        assert result.passed, (track, pose, result)
+
+
+@pytest.mark.parametrize(
+    ("spec", "message"),
+    [
+        (RunSpec(target="P2 AND"), "expected P1..P4"),
+        (RunSpec(target="P7"), "unexpected 'P7'"),
+        (RunSpec(track="no/such/track.json"), "no/such/track.json"),
+        (RunSpec(variant="best"), "variant 'best' is not one of paper"),
+        (RunSpec(mode="dream"), "mode 'dream'"),
+    ],
+)
+def test_bad_input_is_refused_before_anything_starts(spec: RunSpec, message: str) -> None:
+    with pytest.raises(UsageError, match=message.replace("(", "\\(").replace(".", "\\.")):
+        run_experiment(spec, where="subprocess")
