@@ -20,7 +20,7 @@ test: $(STAMP)
 	$(PY) -m pytest -q
 
 bench: $(STAMP)
-	$(PY) scripts/bench.py
+	$(VENV)/bin/djsm bench --json bench.json
 
 clean:
 	rm -rf $(VENV) build *.egg-info

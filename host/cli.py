@@ -62,6 +62,11 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
 
+    bench = sub.add_parser("bench", help="measure the speed figures of the project")
+    bench.add_argument("--json", metavar="FILE", help="write the figures as JSON to FILE")
+    bench.add_argument("--quick", action="store_true", help="short measurements (a smoke test, not figures)")
+    bench.add_argument("--track", help="track of the timed runs (default: the default track)")
+
     fw = sub.add_parser("firmware", help="run the firmware model on a serial port (as python -m firmware_model)")
     fw.add_argument("--port", help="serial device path or pyserial URL")
     fw.add_argument("--flash", default="robot.flash", help="the EEPROM file (default robot.flash)")
@@ -147,6 +152,19 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench(args: argparse.Namespace) -> int:
+    import platform
+
+    from .bench import format_bench, run_bench
+
+    results = run_bench(quick=args.quick, log=lambda text: print(text, file=sys.stderr, flush=True), track=args.track)
+    results["machine"] = {"python": platform.python_version(), "cpu": platform.processor() or platform.machine(),
+                          "system": platform.system(), "cores": __import__("os").cpu_count()}
+    print(format_bench(results))
+    _write_json(args.json, results)
+    return 0
+
+
 def cmd_firmware(args: argparse.Namespace) -> int:
     argv = ["--flash", args.flash]
     if args.port:
@@ -158,7 +176,7 @@ def cmd_firmware(args: argparse.Namespace) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    handler = {"run": cmd_run, "sweep": cmd_sweep, "firmware": cmd_firmware}[args.command]
+    handler = {"run": cmd_run, "sweep": cmd_sweep, "bench": cmd_bench, "firmware": cmd_firmware}[args.command]
     try:
         return handler(args)
     except HostError as exc:
