@@ -1,0 +1,39 @@
+"""Options and output shared by several subcommands."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+from protocol import ConflictPolicy, Variant
+from sim import BUILTIN_TRACKS
+
+from ..experiment import DEFAULT_MAX_TRAIN_S, DEFAULT_TRACK, DEFAULT_VARIANT, RUN_MODES, RunSpec
+
+VARIANTS = [v.name.lower() for v in Variant]
+CONFLICTS = [c.name.lower() for c in ConflictPolicy]
+
+
+def add_run_options(p: argparse.ArgumentParser, target_required: bool = False) -> None:
+    p.add_argument("--target", default=None if target_required else "P2", required=target_required,
+                   help="target expression T over P1..P4 with NOT/AND/OR (default P2)")
+    p.add_argument("--track", default=DEFAULT_TRACK,
+                   help=f"built-in track ({', '.join(BUILTIN_TRACKS)}) or a track JSON file (default {DEFAULT_TRACK})")
+    p.add_argument("--variant", default=DEFAULT_VARIANT, choices=VARIANTS, help="DJSM variant")
+    p.add_argument("--mode", default="rl", choices=RUN_MODES, help="learn by reinforcement or from the teacher")
+    p.add_argument("--conflict", default="specific", choices=CONFLICTS, help="conflict policy of work mode")
+    p.add_argument("--max-train-s", type=float, default=DEFAULT_MAX_TRAIN_S,
+                   help="cap on simulated training time, s (default %(default)s)")
+    p.add_argument("--json", metavar="FILE", help="write the result as JSON to FILE")
+
+
+def spec_from(args: argparse.Namespace, seed: int) -> RunSpec:
+    return RunSpec(target=args.target, seed=seed, track=args.track, variant=args.variant, mode=args.mode,
+                   conflict=args.conflict, max_train_s=args.max_train_s)
+
+
+def write_json(path: str | None, data: Any) -> None:
+    if path:
+        Path(path).write_text(json.dumps(data, indent=2) + "\n")

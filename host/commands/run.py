@@ -1,0 +1,56 @@
+"""``djsm run``: train from the home pose, evaluate, print the knowledge base."""
+
+from __future__ import annotations
+
+import argparse
+
+from rich.console import Console
+
+from protocol.words import parse_word
+
+from ..errors import HostError
+from ..experiment import run_experiment
+from ..kb_table import format_kb
+from ..live import LiveProgress
+from .common import add_run_options, spec_from, write_json
+
+NAME = "run"
+HELP = "train from the home pose, evaluate, print the knowledge base"
+
+
+def register(p: argparse.ArgumentParser) -> None:
+    add_run_options(p)
+    p.add_argument("--seed", type=int, default=1, help="seed of the run (firmware RNG and sensor noise)")
+    p.add_argument("--port", metavar="DEVICE",
+                   help="a firmware already running on this device or pyserial URL; "
+                        "without it the firmware model is started on a fresh virtual port")
+    p.add_argument("--flash", metavar="FILE", help="keep the firmware's flash in FILE (with the firmware started here)")
+    p.add_argument("--inprocess", action="store_true",
+                   help="run the firmware in this process on an in-memory port (faster; same bytes)")
+    p.add_argument("--quiet", action="store_true", help="no live progress")
+
+
+def main(args: argparse.Namespace) -> int:
+    spec = spec_from(args, args.seed)
+    spec.check()  # a bad target or track is reported before anything starts
+    if args.flash and args.port:
+        raise HostError("--flash names the flash of a firmware started here; it cannot go with --port")
+    where = args.port or ("inprocess" if args.inprocess else "subprocess")
+    if args.quiet:
+        result = run_experiment(spec, where, args.flash)
+    else:
+        with LiveProgress() as live:
+            result = run_experiment(spec, where, args.flash, on_tick=live)
+    print(format_kb([parse_word(w) for w in result["positive"]], [parse_word(w) for w in result["negative"]],
+                    result["result"]))
+    t, e = result["training"], result["evaluation"]
+    Console().print(
+        f"training: {t['sim_seconds']:.1f} s simulated, {t['laps']:.2f} laps, "
+        f"{t['examples_pos']} (+) / {t['examples_neg']} (-) examples, {t['homes']} homes"
+        f"{'' if t['complete'] else ' (stopped at the time cap)'}; "
+        f"evaluation: {e['starts_passed']}/{len(e['starts'])} starts passed; "
+        f"wall {result['timing']['wall_s']:.1f} s",
+        highlight=False,
+    )
+    write_json(args.json, result)
+    return 0

@@ -1,0 +1,65 @@
+"""``djsm sweep``: N independent runs with seeds 1..N over worker processes."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from typing import Any
+
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from ..errors import HostError
+from ..sweep import map_runs, seed_specs, summarise
+from .common import add_run_options, spec_from, write_json
+
+NAME = "sweep"
+HELP = "N independent runs with seeds 1..N"
+
+
+def register(p: argparse.ArgumentParser) -> None:
+    add_run_options(p, target_required=True)
+    p.add_argument("--seeds", type=int, required=True, help="number of runs (seeds 1..N)")
+    p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def main(args: argparse.Namespace) -> int:
+    if args.seeds < 1:
+        raise HostError(f"--seeds {args.seeds}: give at least 1")
+    if args.jobs < 1:
+        raise HostError(f"--jobs {args.jobs}: give at least 1")
+    base = spec_from(args, 1)
+    base.check()
+    specs = seed_specs(base, range(1, args.seeds + 1))
+    t0 = time.perf_counter()
+    if args.quiet:
+        runs = map_runs(specs, args.jobs)
+    else:
+        columns = (TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TextColumn("good {task.fields[good]}"),
+                   TimeElapsedColumn())
+        with Progress(*columns, console=Console(stderr=True)) as bar:
+            task = bar.add_task("runs", total=len(specs), good=0)
+            good = [0]
+
+            def done(run: dict[str, Any]) -> None:
+                good[0] += run["result"] == "good"
+                bar.update(task, advance=1, good=good[0])
+
+            runs = map_runs(specs, args.jobs, done)
+    wall = time.perf_counter() - t0
+    summary = summarise(runs)
+    out = {
+        "good_rate": summary["good_rate"],
+        "target": args.target,
+        "variant": args.variant,
+        "track": runs[0]["track"] if runs else args.track,
+        "seeds": args.seeds,
+        "timing": {"wall_s": round(wall, 3), "jobs": args.jobs,
+                   "runs_per_min": round(len(runs) / wall * 60, 2) if wall > 0 else None},
+        "runs": runs,
+    }
+    print(f"{summary['good']}/{summary['count']} good (good_rate {summary['good_rate']:.2f}), "
+          f"{out['timing']['runs_per_min']} runs/min with {args.jobs} jobs")
+    write_json(args.json, out)
+    return 0
