@@ -217,13 +217,20 @@ def evaluate(session: Session, config: FirmwareConfig, on_tick: TickCallback | N
 
 
 def run_experiment(spec: RunSpec, where: str = "subprocess", flash: str | None = None,
-                   on_tick: TickCallback | None = None, world_config: WorldConfig = WorldConfig()) -> dict[str, Any]:
-    """Configure the firmware, train, evaluate; the JSON of DESIGN section 6."""
+                   on_tick: TickCallback | None = None, world_config: WorldConfig = WorldConfig(),
+                   attach: Callable[[Link], None] | None = None) -> dict[str, Any]:
+    """Configure the firmware, train, evaluate; the JSON of DESIGN section 6.
+
+    ``attach`` is called with the link as soon as it is up (and before the config is
+    uploaded), for observers such as a log that taps every frame.
+    """
     spec.check()
     config = spec.firmware_config()
     track = spec.load_track()
     wall0 = time.perf_counter()
     with firmware_link(where, flash) as link:
+        if attach is not None:
+            attach(link)
         hello = flasher.upload(link, config)
         link.command(KbClear())
         world = LineWorld(track, world_config)

@@ -13,12 +13,14 @@ import dataclasses
 import time
 from collections.abc import Callable
 
-from protocol import Ack, FrameDecoder, Message, MessageError, Nack, NackCode, encode_message
+from protocol import Ack, Frame, FrameDecoder, Message, MessageError, Nack, NackCode, encode_frame, encode_payload
 
 from .errors import LinkError, NackError
 from .transports import Port
 
 Listener = Callable[[Message], None]
+#: Sees every frame: ("tx" | "rx", the frame, its message or None if it did not decode).
+FrameTap = Callable[[str, Frame, Message | None], None]
 
 
 @dataclasses.dataclass
@@ -54,6 +56,7 @@ class Link:
         self.decoder = FrameDecoder()
         self.seq = 0
         self.listeners: list[Listener] = []
+        self.taps: list[FrameTap] = []
         self._stats = LinkStats()
         self._pending: list[Message] = []
 
@@ -69,8 +72,11 @@ class Link:
     def send(self, msg: Message) -> int:
         """Send one message; return the seq it went with."""
         seq = self.seq
-        wire = encode_message(msg, seq)
+        payload = encode_payload(msg)
+        wire = encode_frame(msg.TYPE, seq, payload)
         self.seq = (seq + 1) & 0xFF
+        for tap in self.taps:
+            tap("tx", Frame(msg.TYPE, seq, payload), msg)
         self.port.write(wire)
         self._stats.frames_tx += 1
         self._stats.bytes_tx += len(wire)
@@ -102,7 +108,11 @@ class Link:
                 msg = frame.message()
             except MessageError:
                 self._stats.bad_messages += 1
+                for tap in self.taps:
+                    tap("rx", frame, None)
                 continue
+            for tap in self.taps:
+                tap("rx", frame, msg)
             self._stats.frames_rx += 1
             self._pending.append(msg)
             for listener in self.listeners:
