@@ -118,20 +118,25 @@ def evaluation_limit_s(track: Track, config: FirmwareConfig) -> float:
 
 
 @contextmanager
-def firmware_link(where: str, flash: str | None = None) -> Iterator[Link]:
-    """``subprocess`` (own process on a new pty), ``inprocess``, or a device/URL."""
+def firmware_link(where: str, flash: str | None = None,
+                  attach: Callable[[Link], None] | None = None) -> Iterator[Link]:
+    """``subprocess`` (own process on a new pty), ``inprocess``, or a device/URL.
+
+    ``attach`` sees the link before its first frame (observers such as a log)."""
     with tempfile.TemporaryDirectory(prefix="djsm-") as tmp:
         flash_path = flash or str(Path(tmp) / "robot.flash")
         if where == "subprocess":
-            with FirmwareProcess(flash_path) as link:
+            with FirmwareProcess(flash_path, attach=attach) as link:
                 yield link
         elif where == "inprocess":
-            with InProcessFirmware(flash_path) as link:
+            with InProcessFirmware(flash_path, attach=attach) as link:
                 yield link
         else:
             port = open_port(where)
             try:
                 link = Link(port)
+                if attach is not None:
+                    attach(link)
                 link.request(HelloReq(), lambda m: isinstance(m, Hello), "HELLO")
                 yield link
             finally:
@@ -221,16 +226,14 @@ def run_experiment(spec: RunSpec, where: str = "subprocess", flash: str | None =
                    attach: Callable[[Link], None] | None = None) -> dict[str, Any]:
     """Configure the firmware, train, evaluate; the JSON of DESIGN section 6.
 
-    ``attach`` is called with the link as soon as it is up (and before the config is
-    uploaded), for observers such as a log that taps every frame.
+    ``attach`` is called with the link before its first frame, for observers such as
+    a log that taps every frame.
     """
     spec.check()
     config = spec.firmware_config()
     track = spec.load_track()
     wall0 = time.perf_counter()
-    with firmware_link(where, flash) as link:
-        if attach is not None:
-            attach(link)
+    with firmware_link(where, flash, attach) as link:
         hello = flasher.upload(link, config)
         link.command(KbClear())
         world = LineWorld(track, world_config)

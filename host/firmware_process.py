@@ -11,6 +11,7 @@ from __future__ import annotations
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from types import TracebackType
 
@@ -36,8 +37,10 @@ def wait_hello(link: Link, timeout: float) -> Hello:
 class FirmwareProcess:
     """The firmware model as a separate process on the slave side of a new pty."""
 
-    def __init__(self, flash_path: str | Path, python: str = sys.executable) -> None:
+    def __init__(self, flash_path: str | Path, python: str = sys.executable,
+                 attach: Callable[[Link], None] | None = None) -> None:
         self.flash_path = str(flash_path)
+        self.attach = attach
         self.python = python
         self.pty: PtyPort | None = None
         self.proc: subprocess.Popen[bytes] | None = None
@@ -53,6 +56,8 @@ class FirmwareProcess:
             self.pty.close()
             raise FirmwareProcessError(f"cannot start the firmware process: {exc}") from exc
         self.link = Link(self.pty)
+        if self.attach is not None:
+            self.attach(self.link)
         deadline = time.monotonic() + BOOT_TIMEOUT_S
         while self.hello is None:
             msg = self.link.wait_for(lambda m: isinstance(m, Hello), 0.2)
@@ -97,10 +102,12 @@ class FirmwareProcess:
 class InProcessFirmware:
     """The firmware model in this process, pumped by the link between its reads."""
 
-    def __init__(self, flash_path: str | Path) -> None:
+    def __init__(self, flash_path: str | Path, attach: Callable[[Link], None] | None = None) -> None:
         host_end, board_end = memory_pair()
         self.board = firmware_model.boot(board_end, str(flash_path))
         self.link = Link(host_end, pump=self.board.poll)
+        if attach is not None:
+            attach(self.link)
         self.hello = wait_hello(self.link, 1.0)
 
     def __enter__(self) -> Link:
