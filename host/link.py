@@ -86,20 +86,9 @@ class Link:
 
     def poll(self, wait: bool) -> bool:
         """Read what has arrived (waiting up to the port timeout if ``wait``)."""
-        port = self.port
         if self.pump is not None:
             self.pump()
-        n = port.in_waiting
-        if n:
-            data = port.read(n)
-        elif wait and self.pump is None:
-            data = port.read(1)
-            if data:
-                more = port.in_waiting
-                if more:
-                    data += port.read(more)
-        else:
-            return False
+        data = self.port.read_available(wait and self.pump is None)
         if not data:
             return False
         self._stats.bytes_rx += len(data)

@@ -45,13 +45,32 @@ class Message:
 _CATALOGUE: dict[int, type[Message]] = {}
 
 
+def _fixed_layout(fields: tuple[Any, ...]) -> tuple[struct.Struct, tuple[int, ...]] | None:
+    """A ``struct`` format equal to the construct fields, when they are all fixed-size
+    integers or integer arrays; the per-tick messages take this path.  ``counts`` says
+    how many values each field spans (1 for a scalar)."""
+    fmt, counts = "<", []
+    for field in fields:
+        sub = field.subcon
+        if isinstance(sub, cs.FormatField):
+            fmt += sub.fmtstr[1:]
+            counts.append(1)
+        elif isinstance(sub, cs.Array) and isinstance(sub.subcon, cs.FormatField) and isinstance(sub.count, int):
+            fmt += f"{sub.count}{sub.subcon.fmtstr[1:]}"
+            counts.append(sub.count)
+        else:
+            return None
+    return struct.Struct(fmt), tuple(counts)
+
+
 def _register(type_code: MsgType, *fields: Any) -> Any:
-    struct = cs.Struct(*fields, cs.Terminated)
+    declared = cs.Struct(*fields, cs.Terminated)
 
     def wrap(cls: type[M]) -> type[M]:
         cls.TYPE = type_code
-        cls.STRUCT = struct.compile()
+        cls.STRUCT = declared.compile()
         cls._FIELDS = tuple(f.name for f in dataclasses.fields(cls))  # type: ignore[attr-defined]
+        cls._FIXED = _fixed_layout(fields)  # type: ignore[attr-defined]
         _CATALOGUE[type_code] = cls
         return cls
 
@@ -396,6 +415,19 @@ def catalogue() -> dict[int, type[Message]]:
 def encode_payload(msg: Message) -> bytes:
     """The payload bytes of ``msg`` (range-checked first)."""
     msg.check()
+    fixed = msg._FIXED  # type: ignore[attr-defined]
+    if fixed is not None:
+        flat: list[int] = []
+        for name, count in zip(msg._FIELDS, fixed[1]):  # type: ignore[attr-defined]
+            v = getattr(msg, name)
+            if count == 1:
+                flat.append(v)
+            else:
+                flat.extend(v)
+        try:
+            return fixed[0].pack(*flat)
+        except struct.error as exc:
+            raise MessageError(f"{msg.name}: cannot encode {flat}: {exc}", NackCode.OUT_OF_RANGE) from exc
     values = {name: getattr(msg, name) for name in msg._FIELDS}  # type: ignore[attr-defined]
     try:
         return msg.STRUCT.build(values)
@@ -406,6 +438,23 @@ def encode_payload(msg: Message) -> bytes:
 def decode_payload(type_code: int, payload: bytes) -> Message:
     """Parse ``payload`` as a message of ``type_code`` and range-check it."""
     cls = message_class(type_code)
+    fixed = cls._FIXED  # type: ignore[attr-defined]
+    if fixed is not None:
+        layout, counts = fixed
+        if len(payload) != layout.size:
+            raise MessageError(
+                f"{cls.TYPE.name}: payload of {len(payload)} bytes does not fit its format "
+                f"({layout.size} bytes)",
+                NackCode.BAD_LENGTH,
+            )
+        flat = layout.unpack(payload)
+        args, i = [], 0
+        for count in counts:
+            args.append(flat[i] if count == 1 else flat[i : i + count])
+            i += count
+        msg = cls(*args)
+        msg.check()
+        return msg
     try:
         parsed = cls.STRUCT.parse(payload)
     except _PARSE_ERRORS as exc:

@@ -26,6 +26,12 @@ class MemoryEnd:
         del self._inbox[:size]
         return data
 
+    def read_available(self, wait: bool) -> bytes:
+        """Everything that has arrived; never waits (the peer is pumped, not awaited)."""
+        data = bytes(self._inbox)
+        self._inbox.clear()
+        return data
+
     def write(self, data: bytes) -> int:
         assert self.peer is not None
         self.peer._inbox += data

@@ -9,14 +9,15 @@ EIO while the firmware is (re)starting.
 
 from __future__ import annotations
 
-import fcntl
 import os
 import select
-import struct
 import termios
 import tty
 
 from ..errors import LinkError
+
+#: More than any burst the firmware sends between two reads.
+READ_CHUNK = 4096
 
 
 class PtyPort:
@@ -29,28 +30,16 @@ class PtyPort:
         self.device = os.ttyname(self._slave)
         self.timeout: float | None = 0.05
 
-    @property
-    def in_waiting(self) -> int:
-        if self._master < 0:
-            return 0
-        raw = fcntl.ioctl(self._master, termios.FIONREAD, b"\0\0\0\0")
-        return struct.unpack("i", raw)[0]
-
-    def read(self, size: int = 1) -> bytes:
-        """Up to ``size`` bytes; waits at most ``timeout`` for the first one."""
+    def read_available(self, wait: bool) -> bytes:
+        """What has arrived; with ``wait``, up to ``timeout`` for the first byte."""
         if self._master < 0:
             raise LinkError("pty is closed")
+        if wait:
+            r, _, _ = select.select([self._master], [], [], self.timeout)
+            if not r:
+                return b""
         try:
-            return os.read(self._master, max(size, 1))
-        except BlockingIOError:
-            pass
-        except OSError as exc:
-            raise LinkError(f"pty read failed: {exc.strerror}") from exc
-        r, _, _ = select.select([self._master], [], [], self.timeout)
-        if not r:
-            return b""
-        try:
-            return os.read(self._master, max(size, 1))
+            return os.read(self._master, READ_CHUNK)
         except (BlockingIOError, InterruptedError):
             return b""
         except OSError as exc:
