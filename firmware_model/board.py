@@ -58,6 +58,7 @@ from .flash import Flash
 from .knowledge import KnowledgeBase
 from .learner import Learner
 from .uart import Port, Uart
+from .variants import FEATURES, Features
 
 FW_VERSION = 0x0100  # 1.0
 
@@ -102,7 +103,7 @@ class Board:
         self.boot_config = found
         self.config = found.config
         self.config_image = found.image
-        self.kb = KnowledgeBase(self.config.capacity)
+        self.kb = KnowledgeBase(self.config.capacity, ban=FEATURES.get(self.config.variant, Features()).ban)
         self.saved_kb = self.flash.load_kb()
         lost = self.kb.load(self.saved_kb.tables)
         self.flash_status = found.status | self.saved_kb.status
@@ -120,8 +121,11 @@ class Board:
 
     def hello(self) -> Hello:
         cap = self.config.capacity
+        # config_crc names the config: the CRC-32 its image carries (of bytes 0..100).  The
+        # CRC-32 of a whole valid image, trailer included, is CRC-32's residue 0x2144DF1C
+        # for every config, so it could not tell one config from another.
         return Hello(
-            PROTO_VERSION, FW_VERSION, crc32(self.config_image),
+            PROTO_VERSION, FW_VERSION, int.from_bytes(self.config_image[-4:], "little"),
             mm.ram_used(cap), mm.RAM_TOTAL, mm.eeprom_used(cap), mm.EEPROM_TOTAL, self.learner.mode,
         )
 

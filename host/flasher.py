@@ -22,8 +22,8 @@ def upload(link: Link, config: FirmwareConfig, chunk: int = MAX_CFG_CHUNK,
            progress: Progress | None = None) -> Hello:
     """Flash ``config``; return the HELLO of the reboot that activated it."""
     image = config.to_image()
-    crc = crc32(image)
-    link.command(CfgBegin(len(image), crc))
+    link.command(CfgBegin(len(image), crc32(image)))
+    crc = config_crc(image)
     for offset in range(0, len(image), chunk):
         link.command(CfgData(offset, image[offset : offset + chunk]))
         if progress:
@@ -49,6 +49,11 @@ def upload(link: Link, config: FirmwareConfig, chunk: int = MAX_CFG_CHUNK,
     if read_image(link, len(image)) != image:
         raise LinkError("the config read back from the firmware differs from the one uploaded")
     return hello
+
+
+def config_crc(image: bytes) -> int:
+    """The CRC-32 an image carries in its last four bytes: what HELLO reports as ``config_crc``."""
+    return int.from_bytes(image[-4:], "little")
 
 
 def read_image(link: Link, size: int) -> bytes:

@@ -65,7 +65,7 @@ def test_hello_at_boot_fits_the_part(client: RawClient) -> None:
     assert hello.ram_total == 2048 and hello.eeprom_total == 1024
     assert hello.ram_used == mm.ram_used(FirmwareConfig().capacity) <= 2048
     assert hello.eeprom_used == mm.eeprom_used(FirmwareConfig().capacity) <= 1024
-    assert hello.config_crc == crc32(FirmwareConfig().to_image())
+    assert hello.config_crc == crc32(FirmwareConfig().to_image()[:-4])
     assert hello.mode == Mode.IDLE
 
 
@@ -121,7 +121,7 @@ def test_nack_bad_crc_keeps_old_config(client: RawClient) -> None:
     image = FirmwareConfig(seed=99).to_image()
     assert nack_code(upload(client, image, crc=crc32(image) ^ 1)) == NackCode.BAD_CRC
     hello = only(client.send(Ping(1)) and client.raw(MsgType.HELLO_REQ), Hello)
-    assert hello.config_crc == crc32(FirmwareConfig().to_image())
+    assert hello.config_crc == crc32(FirmwareConfig().to_image()[:-4])
     assert old.flash_status == FlashStatus.FORMATTED  # a new flash file was made
 
 
@@ -147,7 +147,7 @@ def test_nack_memory_full(client: RawClient) -> None:
     small = FirmwareConfig(capacity=(2, 2, 2, 2)).to_image()
     msgs = upload(client, small)
     only(msgs, Ack)
-    assert only(msgs, Hello).config_crc == crc32(small)
+    assert only(msgs, Hello).config_crc == crc32(small[:-4])
     assert nack_code(client.send(KbWrite(KbTable.POS_HYPOTHESES, (0x101, 0x102, 0x104)))) == NackCode.MEMORY_FULL
     items = only(client.send(KbRead(KbTable.POS_HYPOTHESES, 0, 8)), KbItems)
     assert items.words == (0x101, 0x102)  # type: ignore[attr-defined]
@@ -163,7 +163,7 @@ def test_upload_switches_config_and_reads_back(client: RawClient) -> None:
     image = config.to_image()
     msgs = upload(client, image)
     assert only(msgs, Ack).acked_type == MsgType.CFG_COMMIT  # type: ignore[attr-defined]
-    assert only(msgs, Hello).config_crc == crc32(image)  # type: ignore[attr-defined]
+    assert only(msgs, Hello).config_crc == crc32(image[:-4])  # type: ignore[attr-defined]
     got = b""
     while len(got) < IMAGE_SIZE:
         got += only(client.send(CfgRead(len(got), min(40, IMAGE_SIZE - len(got)))), CfgBytes).data  # type: ignore[attr-defined]

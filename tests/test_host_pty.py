@@ -22,7 +22,7 @@ def test_process_boots_answers_and_stops_cleanly(flash_path: Path) -> None:
     link = fw.start()
     try:
         assert fw.hello is not None and fw.hello.ram_used <= fw.hello.ram_total == 2048
-        assert fw.hello.config_crc == crc32(FirmwareConfig().to_image())
+        assert fw.hello.config_crc == crc32(FirmwareConfig().to_image()[:-4])
         assert fw.pty is not None and fw.pty.device.startswith("/dev/pts/")
         reply = link.request(Ping(42), lambda m: isinstance(m, Pong), "PONG")
         assert reply == Pong(42)
