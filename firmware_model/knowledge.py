@@ -34,12 +34,28 @@ def _noop(_a: int, _b: int) -> None:
     pass
 
 
-class KnowledgeBase:
-    """Four fixed tables, indexed by :class:`protocol.KbTable`."""
+def _embedded(h: int, example: int) -> bool:
+    """Same action, and every sensor bit of ``h`` set in ``example``."""
+    return (h & C_MASK) == (example & C_MASK) and (h & example) == h
 
-    def __init__(self, capacity: Sequence[int]) -> None:
+
+def _embedded_in_any(h: int, examples: WordTable) -> bool:
+    return any(_embedded(h, e) for e in examples)
+
+
+class KnowledgeBase:
+    """Four fixed tables, indexed by :class:`protocol.KbTable`.
+
+    With ``ban`` (the JSM ban on counterexamples) no hypothesis may be embedded in an
+    example of the other sign with the same action: such a hypothesis is not formed,
+    and one that a new example contradicts is retracted.
+    """
+
+    def __init__(self, capacity: Sequence[int], ban: bool = False) -> None:
         self.tables = tuple(WordTable(c) for c in capacity)
+        self.ban = ban
         self.on_hypothesis: HypothesisHook = _noop
+        self.on_retract: HypothesisHook = _noop
         self.on_full: FullHook = _noop
 
     def examples(self, sign: int) -> WordTable:
@@ -57,6 +73,9 @@ class KnowledgeBase:
         examples, hyps = self.examples(sign), self.hypotheses(sign)
         if word in examples:
             return AddResult(False, True, 0, 0)
+        if self.ban:
+            self._retract_contradicted(1 - sign, word)
+        counter = self.examples(1 - sign) if self.ban else None
         added = lost = 0
         hyp_table = KbTable.POS_HYPOTHESES if sign == Sign.POS else KbTable.NEG_HYPOTHESES
         # Snapshot the counts: e & (a hypothesis made from e here) adds nothing new.
@@ -64,6 +83,8 @@ class KnowledgeBase:
             for i in range(source.count):
                 h = word & source[i]
                 if not (h & C_MASK) or not ((h >> C_BITS) & S_MASK) or h in hyps:
+                    continue
+                if counter is not None and _embedded_in_any(h, counter):
                     continue
                 if hyps.append(h):
                     added += 1
@@ -77,6 +98,18 @@ class KnowledgeBase:
             self.on_full(ex_table, word)
             return AddResult(False, False, added, lost)
         return AddResult(True, False, added, lost)
+
+    def _retract_contradicted(self, sign: int, example: int) -> None:
+        """Remove the ``sign`` hypotheses embedded in ``example`` (same action)."""
+        hyps = self.hypotheses(sign)
+        i = 0
+        while i < hyps.count:
+            h = hyps[i]
+            if _embedded(h, example):
+                hyps.remove_at(i)
+                self.on_retract(sign, h)
+            else:
+                i += 1
 
     def add_hypothesis(self, sign: int, word: int) -> bool:
         """Store a hypothesis as given (KB_WRITE); False when the table is full."""

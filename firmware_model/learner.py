@@ -20,7 +20,6 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 from protocol import (
-    MOVES,
     Action,
     ConflictPolicy,
     Drive,
@@ -39,6 +38,7 @@ from protocol.words import C_BITS, C_MASK, S_MASK, action_bit, make_word, seen_m
 from .knowledge import KnowledgeBase
 from .rng import XorShift32
 from .sensing import LineSensors
+from .variants import FEATURES, Features
 
 Emit = Callable[[Message], None]
 
@@ -62,6 +62,9 @@ class Learner:
         self.pwm: Sequence[tuple[int, int]] = ((0, 0), *config.pwm)  # index = Action
         self.sensors = LineSensors(config.threshold_on, config.threshold_off)
         self.rng = XorShift32(config.seed)
+        features = FEATURES.get(config.variant, Features())
+        self.moves = features.moves
+        self.closed = features.closed
         self.mode = int(config.boot_mode)
         self.unknown_states = 0
         self.homes = 0
@@ -70,6 +73,7 @@ class Learner:
         self._clear_hold()
         self.waiting_home = False
         kb.on_hypothesis = self._hypothesis_added
+        kb.on_retract = self._hypothesis_retracted
 
     # --- mode -------------------------------------------------------------------
 
@@ -88,6 +92,7 @@ class Learner:
         self.hold_s = NONE
         self.hold_action = 0
         self.hold_t0 = 0
+        self.hold_source = Source.RANDOM
 
     # --- ticks ------------------------------------------------------------------
 
@@ -102,22 +107,29 @@ class Learner:
             return self._drive(t_ms, Action.STOP, Source.WAITING_HOME)
         learning = mode == Mode.LEARN_RL
         if self.hold_s != NONE:
+            random_hold = self.hold_source == Source.RANDOM
+            judged = learning and (random_hold or self.closed)
             if s != self.hold_s:
-                if learning:
+                if judged:
                     self._classify(self.hold_s, self.hold_action, s, t_ms)
                 self._clear_hold()
-            elif t_ms - self.hold_t0 >= self.timeout_ms:
-                if learning:
+            elif t_ms - self.hold_t0 >= self.timeout_ms and (random_hold or self.closed):
+                if judged:
                     return self._rule5(t_ms)
                 self._clear_hold()  # work mode: draw again, nobody to send home
-            else:
+            elif random_hold:
                 return self._drive(t_ms, self.hold_action, Source.RANDOM)
         action = self.decide(s)
         if action:
+            if self.closed and (self.hold_s == NONE or self.hold_action != action):
+                # The outcome of a rule's action is judged too: hold it like a draw.
+                self.hold_s, self.hold_action, self.hold_t0 = s, action, t_ms
+                self.hold_source = Source.HYPOTHESIS
             return self._drive(t_ms, action, Source.HYPOTHESIS)
         self.unknown_states += 1
         action = self.draw(s)
         self.hold_s, self.hold_action, self.hold_t0 = s, action, t_ms
+        self.hold_source = Source.RANDOM
         return self._drive(t_ms, action, Source.RANDOM)
 
     def on_teach(self, t_ms: int, adc: Sequence[int], action: int) -> Drive:
@@ -184,7 +196,7 @@ class Learner:
         so learning can go on (documented in docs/djsm.md).
         """
         invalid = self.invalid_bits(s)
-        valid = [a for a in MOVES if not invalid & action_bit(a)] or list(MOVES)
+        valid = [a for a in self.moves if not invalid & action_bit(a)] or list(self.moves)
         return valid[self.rng.below(len(valid))]
 
     def target(self, s: int) -> bool:
@@ -216,3 +228,6 @@ class Learner:
 
     def _hypothesis_added(self, sign: int, word: int) -> None:
         self.emit(Event(self.t_ms, EventKind.HYPOTHESIS, sign, 0, word))
+
+    def _hypothesis_retracted(self, sign: int, word: int) -> None:
+        self.emit(Event(self.t_ms, EventKind.RETRACTED, sign, 0, word))

@@ -114,9 +114,19 @@ class FlashStatus(IntEnum):
 
 
 class Variant(IntEnum):
-    """The DJSM learning variant the firmware runs (DESIGN section 4)."""
+    """The DJSM learning variant the firmware runs (DESIGN section 4; docs/djsm.md).
+
+    ``PAPER`` is the paper's method exactly; the others add one idea each, or a
+    combination, so that each idea can be measured against it.
+    """
 
     PAPER = 0
+    FORWARD = 1  # unknown states draw among F, L, R only
+    BAN = 2  # JSM ban on counterexamples: a hypothesis embedded in an example of the other sign goes
+    CLOSED = 3  # every action is classified, hypothesis-driven ones too (with BAN: retraction)
+    CLOSED_BAN = 4
+    FORWARD_BAN = 5
+    FORWARD_CLOSED_BAN = 6
 
 
 class ConflictPolicy(IntEnum):

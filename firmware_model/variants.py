@@ -1,0 +1,36 @@
+"""What each DJSM variant changes, as feature switches of the runtime.
+
+``paper`` switches nothing: it is the method of the paper exactly.  Every other
+variant is a set of the switches below, so each idea can be measured alone and in
+combination (docs/djsm.md, docs/results.md).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from protocol import Action, Variant
+
+
+@dataclasses.dataclass(frozen=True)
+class Features:
+    #: Moves an unknown state may draw from (the paper: all four).
+    moves: tuple[int, ...] = (Action.F, Action.B, Action.L, Action.R)
+    #: JSM ban on counterexamples: no hypothesis of one sign may be embedded in an
+    #: example of the other sign with the same action; a new example retracts those that are.
+    ban: bool = False
+    #: Classify the outcome of every action by rules 1-5, not only of random draws.
+    closed: bool = False
+
+
+FORWARD_MOVES = (Action.F, Action.L, Action.R)
+
+FEATURES: dict[int, Features] = {
+    Variant.PAPER: Features(),
+    Variant.FORWARD: Features(moves=FORWARD_MOVES),
+    Variant.BAN: Features(ban=True),
+    Variant.CLOSED: Features(closed=True),
+    Variant.CLOSED_BAN: Features(ban=True, closed=True),
+    Variant.FORWARD_BAN: Features(moves=FORWARD_MOVES, ban=True),
+    Variant.FORWARD_CLOSED_BAN: Features(moves=FORWARD_MOVES, ban=True, closed=True),
+}
