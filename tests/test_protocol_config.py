@@ -229,7 +229,7 @@ def test_wrong_image_size_is_bad_image(size):
 OUT_OF_RANGE = [
     # (name, offset, struct format, value, text the message must name)
     ("boot_mode 4", 7, "<B", 4, "boot_mode"),
-    ("variant 1", 8, "<B", 1, "variant"),
+    ("variant 200", 8, "<B", 200, "variant"),
     ("conflict 4", 9, "<B", 4, "conflict"),
     ("target_table", 10, "<H", 0x1234, "target_table"),
     ("timeout 49", 56, "<H", 49, "timeout_ms"),
@@ -291,7 +291,7 @@ def test_patch_back_to_valid_is_accepted():
 
 BAD_CONFIGS = [
     ("boot_mode", dict(boot_mode=4)),
-    ("variant", dict(variant=7)),
+    ("variant", dict(variant=200)),
     ("conflict", dict(conflict=-1)),
     ("target", dict(target="P1 XOR P2")),
     ("target", dict(target="P1 OR P2 OR P3 OR P4 OR P1 OR P2 OR P3 OR P4")),  # 44 characters
