@@ -8,6 +8,8 @@ allowed, raised before anything is compiled or uploaded.
 
 :func:`format_config` writes a config as the same schema with a comment (unit,
 range) above each key, so ``djsm config show`` prints a file that reads back.
+:func:`write_image` / :func:`read_image_file` keep the compiled image as raw bytes
+(``.bin``) or Intel HEX (``.hex``).
 """
 
 from __future__ import annotations
@@ -19,6 +21,8 @@ from collections.abc import Mapping, Sequence
 from enum import IntEnum
 from pathlib import Path
 from typing import Any
+
+from intelhex import IntelHex, IntelHexError  # type: ignore[import-untyped]
 
 from protocol import ConfigImageError, ConflictPolicy, FirmwareConfig, Mode, TargetExpressionError, Variant
 from protocol import compile_target, normalise
@@ -344,3 +348,57 @@ def format_config(config: FirmwareConfig, header: Sequence[str] = FILE_HEADER) -
             out.extend(_comment(docs[(section, key)]))
             out.append(f"{key} = {_show(value)}")
     return "\n".join(out) + "\n"
+
+
+# --- the compiled image on disk -------------------------------------------------------------
+
+IMAGE_SUFFIXES = (".bin", ".hex")
+
+
+def write_image(path: str | Path, image: bytes) -> None:
+    """``.bin``: the raw image; ``.hex``: Intel HEX, the image at address 0 (its CFG_DATA offsets)."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in IMAGE_SUFFIXES:
+        raise UsageError(f"output {path}: name it .bin (raw image) or .hex (Intel HEX)")
+    try:
+        if suffix == ".bin":
+            path.write_bytes(image)
+        else:
+            hexfile = IntelHex()
+            hexfile.frombytes(image, offset=0)
+            with path.open("w", encoding="ascii") as out:
+                hexfile.write_hex_file(out)
+    except OSError as exc:
+        raise UsageError(f"cannot write {path}: {exc.strerror}") from exc
+
+
+def read_image_file(path: str | Path) -> bytes:
+    """The image bytes of a ``.bin`` or ``.hex`` file."""
+    path = Path(path)
+    try:
+        if path.suffix.lower() == ".bin":
+            return path.read_bytes()
+        hexfile = IntelHex()
+        hexfile.loadhex(str(path))
+    except OSError as exc:
+        raise UsageError(f"cannot read {path}: {exc.strerror}") from exc
+    except IntelHexError as exc:
+        raise UsageError(f"{path}: not a valid Intel HEX file: {exc}") from exc
+    if hexfile.minaddr() != 0 or len(hexfile.segments()) != 1:
+        raise UsageError(f"{path}: the image must be one block of bytes from address 0")
+    return bytes(hexfile.tobinstr())
+
+
+def load_any(path: str | Path) -> FirmwareConfig:
+    """A config from a TOML file, or from a compiled ``.bin`` / ``.hex`` image (checked the same way)."""
+    if Path(path).suffix.lower() not in IMAGE_SUFFIXES:
+        return load_config(path)
+    image = read_image_file(path)
+    try:
+        config = FirmwareConfig.from_image(image)
+    except ConfigImageError as exc:
+        raise UsageError(f"{path}: {exc}") from exc
+    if config.to_image() != image:
+        raise UsageError(f"{path}: the image is not in the canonical form this host writes")
+    return config

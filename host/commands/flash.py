@@ -1,0 +1,55 @@
+"""``djsm flash``: check a config, upload it as a bootloader would, verify it, report the new CRC."""
+
+from __future__ import annotations
+
+import argparse
+
+from rich.console import Console
+from rich.progress import BarColumn, DownloadColumn, Progress, TextColumn
+
+from protocol import Hello, HelloReq
+
+from .. import config_file, flasher, kb_tools
+from ..errors import UsageError
+from ..experiment import firmware_link
+
+NAME = "flash"
+HELP = "check a config file, upload it to the robot, read it back and report the new config CRC"
+
+
+def register(p: argparse.ArgumentParser) -> None:
+    p.add_argument("file", metavar="FILE", help="a TOML config file, or an image built by `djsm config build` (.bin/.hex)")
+    p.add_argument("--port", metavar="DEVICE", required=True, help="the robot's serial device or pyserial URL")
+    p.add_argument("--chunk", type=int, default=flasher.DEFAULT_CHUNK,
+                   help="bytes per CFG_DATA chunk, 1..200 (default %(default)s)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def main(args: argparse.Namespace) -> int:
+    config = config_file.load_any(args.file)  # a bad file stops here: nothing is sent
+    if not 1 <= args.chunk <= 200:
+        raise UsageError(f"--chunk {args.chunk}: allowed 1..200 bytes")
+    image = config.to_image()
+    new_crc = flasher.config_crc(image)
+    err = Console(stderr=True, highlight=False)
+    err.print(f"{args.file}: valid, {len(image)} bytes, config CRC 0x{new_crc:08X}")
+    stats = flasher.UploadStats()
+    with firmware_link(args.port) as link:
+        old = link.request(HelloReq(), lambda m: isinstance(m, Hello), "HELLO")
+        assert isinstance(old, Hello)
+        if args.quiet:
+            hello = flasher.upload(link, config, chunk=args.chunk, stats=stats)
+        else:
+            columns = (TextColumn("uploading"), BarColumn(), DownloadColumn())
+            with Progress(*columns, console=err) as bar:
+                task = bar.add_task("upload", total=len(image))
+                hello = flasher.upload(link, config, chunk=args.chunk, stats=stats,
+                                       progress=lambda done, total: bar.update(task, completed=done))
+        after = kb_tools.status(link)
+    faults = ""
+    if stats.resends or stats.restarts:
+        faults = f" ({stats.resends} chunks resent, {stats.restarts} restarts)"
+    print(f"flashed {args.file}: the robot runs config CRC 0x{hello.config_crc:08X} "
+          f"(was 0x{old.config_crc:08X}), read back and verified{faults}")
+    print(f"flash: {kb_tools.flash_status_text(after.flash_status)}")
+    return 0

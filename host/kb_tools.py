@@ -1,0 +1,331 @@
+"""The robot's knowledge base from the PC: read, write, clear and save it over the link.
+
+A knowledge-base file is JSON with the keys ``djsm run --json`` writes, so the result
+of a run is a knowledge-base file too::
+
+    {"positive": ["00010000 0010", ...],            (+)hypotheses
+     "negative": ["10100000 0001", ...],            (-)hypotheses
+     "examples": {"positive": [...], "negative": [...]}}   optional
+
+Words are printed as in the paper's tables (``SSSSSSSS CCCC``).  Other keys are kept
+for the reader and ignored here.  Writing a base puts the hypotheses in first and the
+examples after them: the firmware runs the closure for each example it is given, and
+for a base that came from learning that closure finds every hypothesis already there,
+so what is read back is what was written, in the same order.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import tempfile
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+from protocol import (
+    FirmwareConfig,
+    FlashStatus,
+    Hello,
+    HelloReq,
+    KbClear,
+    KbItems,
+    KbRead,
+    KbSave,
+    KbTable,
+    KbWrite,
+    Mode,
+    NackCode,
+    ProtocolError,
+    SetMode,
+    StatusReq,
+    Telemetry,
+)
+from protocol.config_image import IMAGE_SIZE
+from protocol.limits import MAX_KB_ITEMS
+from protocol.words import C_BITS, C_MASK, S_MASK, format_word, miss_bit, parse_word, see_bit
+
+from . import flasher
+from .errors import LinkError, NackError, UsageError
+from .experiment import firmware_link
+from .kb_table import LABEL_WIDTH, format_kb
+from .link import Link
+from .session import KnowledgeBase
+
+#: The file's keys for each table, in KbTable order.
+FILE_KEYS = (("examples", "positive"), ("examples", "negative"), ("positive",), ("negative",))
+TABLE_TITLES = ("P(+) examples", "P(-) examples", "(+)hypotheses", "(-)hypotheses")
+#: The config's [memory] key that sizes each table.
+CAPACITY_KEYS = ("examples_pos", "examples_neg", "hypotheses_pos", "hypotheses_neg")
+
+FLASH_STATUS_TEXT = {
+    FlashStatus.SLOT_A_BAD: "config slot A damaged, not used",
+    FlashStatus.SLOT_B_BAD: "config slot B damaged, not used",
+    FlashStatus.NO_VALID_CONFIG: "no valid config in flash: factory defaults in use",
+    FlashStatus.KB_BAD: "a saved knowledge-base copy damaged, not used",
+    FlashStatus.FORMATTED: "flash file missing or of the wrong size: formatted, readable regions kept",
+}
+
+
+def flash_status_text(bits: int) -> str:
+    """What boot found in flash, in words ("ok" when nothing was wrong)."""
+    found = [text for bit, text in FLASH_STATUS_TEXT.items() if bits & bit]
+    return "; ".join(found) if found else "ok"
+
+
+def tables(kb: KnowledgeBase) -> tuple[tuple[int, ...], ...]:
+    """The four tables in KbTable order."""
+    return (kb.examples_pos, kb.examples_neg, kb.hypotheses_pos, kb.hypotheses_neg)
+
+
+# --- over the link ---------------------------------------------------------------------
+
+
+def read_table(link: Link, table: KbTable) -> tuple[int, ...]:
+    words: list[int] = []
+    while True:
+        index = len(words)
+        reply = link.request(
+            KbRead(table, index, MAX_KB_ITEMS),
+            lambda m: isinstance(m, KbItems) and m.table == table and m.index == index,
+            "KB_ITEMS",
+        )
+        assert isinstance(reply, KbItems)
+        words.extend(reply.words)
+        if len(words) >= reply.total or not reply.words:
+            return tuple(words)
+
+
+def read_kb(link: Link) -> KnowledgeBase:
+    return KnowledgeBase(*(read_table(link, t) for t in KbTable))
+
+
+def status(link: Link) -> Telemetry:
+    reply = link.request(StatusReq(), lambda m: isinstance(m, Telemetry), "TELEMETRY")
+    assert isinstance(reply, Telemetry)
+    return reply
+
+
+def read_config(link: Link) -> FirmwareConfig:
+    """The active config, read back with CFG_READ."""
+    return config_from_image(flasher.read_image(link, IMAGE_SIZE))
+
+
+def config_from_image(image: bytes) -> FirmwareConfig:
+    """The config of an image read back from the robot."""
+    try:
+        return FirmwareConfig.from_image(image)
+    except ProtocolError as exc:
+        raise LinkError(f"the config read back from the firmware does not parse: {exc}") from exc
+
+
+@contextmanager
+def changes_allowed(link: Link) -> Iterator[None]:
+    """Stop a learning robot (the firmware refuses KB changes then) and restart it after."""
+    mode = status(link).mode
+    learning = mode in (Mode.LEARN_RL, Mode.LEARN_TEACHER)
+    if learning:
+        link.command(SetMode(Mode.IDLE))
+    try:
+        yield
+    finally:
+        if learning:
+            link.command(SetMode(mode))
+
+
+def clear_kb(link: Link, save: bool = True) -> None:
+    """Empty the four tables; with ``save`` the empty base goes to flash too."""
+    with changes_allowed(link):
+        link.command(KbClear())
+        if save:
+            link.command(KbSave())
+
+
+def save_kb(link: Link) -> None:
+    link.command(KbSave())
+
+
+def write_kb(link: Link, kb: KnowledgeBase, save: bool = True) -> KnowledgeBase:
+    """Replace the robot's knowledge base by ``kb``; return what it holds afterwards.
+
+    Nothing is written when a table of ``kb`` is larger than the robot's capacity.
+    """
+    config = read_config(link)
+    for title, key, words, cap in zip(TABLE_TITLES, CAPACITY_KEYS, tables(kb), config.capacity):
+        if len(words) > cap:
+            raise UsageError(
+                f"{len(words)} {title} do not fit the robot's table of {cap} ([memory] {key}); nothing was written"
+            )
+    with changes_allowed(link):
+        link.command(KbClear())
+        order = (KbTable.POS_HYPOTHESES, KbTable.NEG_HYPOTHESES, KbTable.POS_EXAMPLES, KbTable.NEG_EXAMPLES)
+        given = tables(kb)
+        for table in order:
+            words = given[table]
+            for start in range(0, len(words), MAX_KB_ITEMS):
+                try:
+                    link.command(KbWrite(table, tuple(words[start : start + MAX_KB_ITEMS])))
+                except NackError as exc:
+                    if exc.code == NackCode.MEMORY_FULL:
+                        raise NackError(
+                            f"the robot's {TABLE_TITLES[table]} table is full (NACK 7) while writing "
+                            f"{len(words)} words: the closure of the examples needs more room than "
+                            f"[memory] {CAPACITY_KEYS[table]} gives; the robot holds part of the base, "
+                            "nothing was saved", exc.code,
+                        ) from exc
+                    raise
+        got = read_kb(link)
+        for table in KbTable:
+            want, have = given[table], tables(got)[table]
+            # Hypotheses the closure of the examples adds come after the ones given.
+            if have[: len(want)] != tuple(want) or (table in (KbTable.POS_EXAMPLES, KbTable.NEG_EXAMPLES)
+                                                     and len(have) != len(want)):
+                raise LinkError(f"the {TABLE_TITLES[table]} read back differ from those written; nothing was saved")
+        if save:
+            link.command(KbSave())
+    return got
+
+
+# --- the file ---------------------------------------------------------------------------
+
+
+def kb_to_json(kb: KnowledgeBase) -> dict[str, Any]:
+    return {
+        "positive": [format_word(w) for w in kb.hypotheses_pos],
+        "negative": [format_word(w) for w in kb.hypotheses_neg],
+        "examples": {
+            "positive": [format_word(w) for w in kb.examples_pos],
+            "negative": [format_word(w) for w in kb.examples_neg],
+        },
+    }
+
+
+def _check_word(word: int, example: bool) -> str | None:
+    """Why ``word`` cannot be an example / a hypothesis, or None."""
+    if bin(word & C_MASK).count("1") != 1:
+        return "the action part FBLR must have exactly one 1"
+    s = (word >> C_BITS) & S_MASK
+    for k in range(1, 5):
+        sees, misses = bool(s & see_bit(k)), bool(s & miss_bit(k))
+        if sees and misses:
+            return f"sensor {k} reads 11 (sees and does not see the line)"
+        if example and not (sees or misses):
+            return f"sensor {k} reads 00; an example states every sensor (10 or 01)"
+    if not s:
+        return "a hypothesis needs at least one sensor bit"
+    return None
+
+
+def kb_from_json(data: Any, source: str = "knowledge base") -> KnowledgeBase:
+    """A KnowledgeBase from a parsed KB file (UsageError naming the entry)."""
+    if not isinstance(data, dict):
+        raise UsageError(f"{source}: must be a JSON object with 'positive' and 'negative' lists")
+    found: list[tuple[int, ...]] = []
+    for keys in FILE_KEYS:
+        name = ".".join(keys)
+        node: Any = data
+        for i, key in enumerate(keys):
+            if not isinstance(node, dict) or key not in node:
+                if keys[0] == "examples":  # examples are optional
+                    node = []
+                    break
+                raise UsageError(f"{source}: no {name!r} list (the (+) or (-) hypotheses, may be empty)")
+            node = node[key]
+        if not isinstance(node, list):
+            raise UsageError(f"{source}: {name} must be a list of words like \"00010000 0010\"")
+        words: list[int] = []
+        for i, text in enumerate(node):
+            where = f"{source}: {name}[{i}] = {json.dumps(text)}"
+            if not isinstance(text, str):
+                raise UsageError(f"{where}: must be a word like \"00010000 0010\"")
+            try:
+                word = parse_word(text)
+            except ProtocolError as exc:
+                raise UsageError(f"{where}: 8 sensor bits, a space and 4 action bits, e.g. \"00010000 0010\"") from exc
+            why = _check_word(word, example=keys[0] == "examples")
+            if why:
+                raise UsageError(f"{where}: {why}")
+            if word not in words:  # a repeat adds nothing to the base
+                words.append(word)
+        found.append(tuple(words))
+    return KnowledgeBase(*found)
+
+
+def load_kb_file(path: str | Path) -> KnowledgeBase:
+    try:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise UsageError(f"cannot read knowledge-base file {path}: {exc.strerror}") from exc
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise UsageError(f"{path}: not valid JSON: {exc}") from exc
+    return kb_from_json(data, str(path))
+
+
+def write_kb_file(path: str | Path, kb: KnowledgeBase, info: dict[str, Any] | None = None) -> None:
+    data = kb_to_json(kb)
+    if info:
+        data.update(info)
+    try:
+        Path(path).write_text(json.dumps(data, indent=2) + "\n")
+    except OSError as exc:
+        raise UsageError(f"cannot write {path}: {exc.strerror}") from exc
+
+
+def format_examples(positive: Sequence[int], negative: Sequence[int]) -> str:
+    """The examples in the layout of the paper's tables."""
+    lines = []
+    for sign, words in (("P(+)", positive), ("P(-)", negative)):
+        if not words:
+            lines.append(f"{sign:<{LABEL_WIDTH}}(none)")
+        for i, word in enumerate(words):
+            label = sign if i == 0 else ("examples" if i == 1 else "")
+            lines.append(f"{label:<{LABEL_WIDTH}}{format_word(word)}")
+    return "\n".join(lines)
+
+
+def format_report(kb: KnowledgeBase, flash_status: int | None = None, config_crc: int | None = None) -> str:
+    """The knowledge base as the paper's table, its examples, and what the flash said."""
+    out = [format_kb(kb.hypotheses_pos, kb.hypotheses_neg), format_examples(kb.examples_pos, kb.examples_neg)]
+    counts = ", ".join(f"{len(t)} {title}" for t, title in zip(tables(kb), TABLE_TITLES))
+    out.append(counts)
+    if config_crc is not None:
+        out.append(f"config CRC 0x{config_crc:08X}")
+    if flash_status is not None:
+        out.append(f"flash: {flash_status_text(flash_status)}")
+    return "\n".join(out)
+
+
+# --- reaching the robot -------------------------------------------------------------------
+
+
+@contextmanager
+def robot_link(port: str | None = None, flash: str | Path | None = None) -> Iterator[tuple[Link, Hello]]:
+    """The link to a robot on ``port``, or to the firmware booted from a copy of ``flash``.
+
+    The copy keeps a read-only look read-only: boot formats a missing or short file,
+    and the user's file is not to be changed by looking at it.
+    """
+    if (port is None) == (flash is None):
+        raise UsageError("give either --port DEVICE (a robot on a serial port) or --flash FILE (a flash file)")
+    if port is not None:
+        with firmware_link(port) as link:
+            yield link, _hello(link)
+        return
+    source = Path(flash)  # type: ignore[arg-type]
+    if not source.is_file():
+        raise UsageError(f"no flash file {source}")
+    with tempfile.TemporaryDirectory(prefix="djsm-") as tmp:
+        copy = Path(tmp) / "robot.flash"
+        try:
+            shutil.copyfile(source, copy)
+        except OSError as exc:
+            raise UsageError(f"cannot read flash file {source}: {exc.strerror}") from exc
+        with firmware_link("inprocess", str(copy)) as link:
+            yield link, _hello(link)
+
+
+def _hello(link: Link) -> Hello:
+    reply = link.request(HelloReq(), lambda m: isinstance(m, Hello), "HELLO")
+    assert isinstance(reply, Hello)
+    return reply
