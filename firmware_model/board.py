@@ -97,8 +97,11 @@ class Board:
         found = self.flash.load_config()
         if found.slot is None and self.flash.status & FlashStatus.FORMATTED:
             # A fresh flash file: put the factory config in slot A so it boots without a host.
+            # What was damaged in a file that had bytes is still reported: the repair hides it.
+            seen = found.status if self.flash.found_size else FlashStatus.FORMATTED
             self.flash.store_config(found.config, 1, 0)
             found = self.flash.load_config()
+            found.status |= seen
         self.flash.status = 0
         self.boot_config = found
         self.config = found.config

@@ -68,6 +68,8 @@ class Flash:
             size = os.fstat(self._fd).st_size
         except OSError as exc:
             raise FlashError(f"cannot open flash file {self.path}: {exc.strerror}") from exc
+        #: Bytes the file held when it was opened (0 for a new file).
+        self.found_size = size if exists else 0
         if not exists or size != mm.EEPROM_TOTAL:
             # Keep whatever bytes survive; what is missing reads as erased EEPROM.
             self.status |= FlashStatus.FORMATTED

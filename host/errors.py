@@ -25,3 +25,7 @@ class FirmwareProcessError(HostError):
 
 class UsageError(HostError):
     """Bad input from the user (a track, a target, an option); nothing was sent."""
+
+
+class LogError(HostError):
+    """A session log cannot be written, or a file read as one is not a djsm log."""
