@@ -6,10 +6,10 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from .commands import bench, config, firmware, flash, kb, run, sweep
+from .commands import bench, config, firmware, flash, kb, replay, run, sweep
 from .errors import HostError
 
-COMMANDS = (run, sweep, bench, firmware, config, flash, kb)
+COMMANDS = (run, sweep, bench, firmware, config, flash, kb, replay)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -3,15 +3,22 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
+from contextlib import ExitStack
 
 from rich.console import Console
 
+from protocol import Drive
+from protocol.limits import DEFAULT_BAUD
 from protocol.words import parse_word
+from sim import Observation
 
+from ..dashboard import Dashboard
 from ..errors import HostError
-from ..experiment import run_experiment
+from ..experiment import TickCallback, run_experiment
 from ..kb_table import format_kb
-from ..live import LiveProgress
+from ..log import add_log_options, open_session_log
+from ..session import Session
 from .common import add_run_options, spec_from, write_json
 
 NAME = "run"
@@ -27,7 +34,19 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--flash", metavar="FILE", help="keep the firmware's flash in FILE (with the firmware started here)")
     p.add_argument("--inprocess", action="store_true",
                    help="run the firmware in this process on an in-memory port (faster; same bytes)")
-    p.add_argument("--quiet", action="store_true", help="no live progress")
+    p.add_argument("--quiet", action="store_true", help="no live dashboard")
+    add_log_options(p)
+
+
+def _chain(callbacks: list[TickCallback]) -> TickCallback:
+    if len(callbacks) == 1:
+        return callbacks[0]
+
+    def each(phase: str, session: Session, obs: Observation, drive: Drive) -> None:
+        for callback in callbacks:
+            callback(phase, session, obs, drive)
+
+    return each
 
 
 def main(args: argparse.Namespace) -> int:
@@ -36,21 +55,26 @@ def main(args: argparse.Namespace) -> int:
     if args.flash and args.port:
         raise HostError("--flash names the flash of a firmware started here; it cannot go with --port")
     where = args.port or ("inprocess" if args.inprocess else "subprocess")
-    if args.quiet:
-        result = run_experiment(spec, where, args.flash)
-    else:
-        with LiveProgress() as live:
-            result = run_experiment(spec, where, args.flash, on_tick=live)
-    print(format_kb([parse_word(w) for w in result["positive"]], [parse_word(w) for w in result["negative"]],
-                    result["result"]))
-    t, e = result["training"], result["evaluation"]
-    Console().print(
-        f"training: {t['sim_seconds']:.1f} s simulated, {t['laps']:.2f} laps, "
-        f"{t['examples_pos']} (+) / {t['examples_neg']} (-) examples, {t['homes']} homes"
-        f"{'' if t['complete'] else ' (stopped at the time cap)'}; "
-        f"evaluation: {e['starts_passed']}/{len(e['starts'])} starts passed; "
-        f"wall {result['timing']['wall_s']:.1f} s",
-        highlight=False,
-    )
-    write_json(args.json, result)
+    track = spec.load_track()
+    with open_session_log(args, NAME) as log:
+        log.meta(spec=dataclasses.asdict(spec), where=where, track=track.to_dict(), baud=DEFAULT_BAUD,
+                 control_period_ms=spec.firmware_config().control_period_ms)
+        with ExitStack() as stack:
+            ticks: list[TickCallback] = [log.on_tick]
+            if not args.quiet:
+                log.subscribe(stack.enter_context(Dashboard()).apply)
+            result = run_experiment(spec, where, args.flash, on_tick=_chain(ticks), attach=log.attach)
+        log.event("result", result=result)
+        print(format_kb([parse_word(w) for w in result["positive"]], [parse_word(w) for w in result["negative"]],
+                        result["result"]))
+        t, e = result["training"], result["evaluation"]
+        Console().print(
+            f"training: {t['sim_seconds']:.1f} s simulated, {t['laps']:.2f} laps, "
+            f"{t['examples_pos']} (+) / {t['examples_neg']} (-) examples, {t['homes']} homes"
+            f"{'' if t['complete'] else ' (stopped at the time cap)'}; "
+            f"evaluation: {e['starts_passed']}/{len(e['starts'])} starts passed; "
+            f"wall {result['timing']['wall_s']:.1f} s",
+            highlight=False,
+        )
+        write_json(args.json, result)
     return 0

@@ -1,0 +1,129 @@
+"""The dashboard rendered to a recorded console, its plain lines, and the headless world view."""
+
+from __future__ import annotations
+
+import io
+from typing import Any
+
+import pytest
+from rich.console import Console
+
+from host.dashboard import Dashboard, DashboardState, plain_line, render
+from protocol import Action, Source
+
+
+def _frame(direction: str, name: str, seq: int, n: int, **fields: Any) -> dict[str, Any]:
+    return {"rec": "frame", "t": 0.0, "dir": direction, "type": name, "seq": seq, "n": n, "fields": fields}
+
+
+def _event(name: str, **fields: Any) -> dict[str, Any]:
+    return {"rec": "event", "t": 0.0, "event": name, **fields}
+
+
+def _records() -> list[dict[str, Any]]:
+    """A short made-up session: two ticks of training, learning events, a HOME."""
+    return [
+        {"rec": "header", "t": 0.0, "format": "djsm-log", "version": 1, "command": "run"},
+        {"rec": "meta", "t": 0.0, "baud": 115200, "control_period_ms": 10},
+        _event("mode", mode="learn_rl", robot_ms=0),
+        _event("phase", phase="training", start=0),
+        _frame("tx", "SENSORS", 0, 18, t_ms=0, adc=[80, 920, 70, 75]),
+        _frame("rx", "DRIVE", 0, 16, t_ms=0, action=int(Action.L), pwm_left=-150, pwm_right=150,
+               source=int(Source.HYPOTHESIS)),
+        _frame("tx", "SENSORS", 1, 18, t_ms=10, adc=[900, 85, 70, 910]),
+        _frame("rx", "DRIVE", 1, 16, t_ms=10, action=int(Action.R), pwm_left=150, pwm_right=-150,
+               source=int(Source.RANDOM)),
+        _event("example", robot_ms=10, sign="+", rule=2, word="00010000 0010"),
+        _event("example", robot_ms=10, sign="+", rule=4, word="00011010 0010"),
+        _event("example", robot_ms=10, sign="-", rule=5, word="10101010 1000"),
+        _event("duplicate", robot_ms=10, sign="+", rule=4, word="00011010 0010"),
+        _event("hypothesis", robot_ms=10, sign="+", word="00010000 0010"),
+        _frame("rx", "HOME", 2, 10, t_ms=10, reason=1),
+        _event("home", robot_ms=10, reason=1, rule=5),
+        _frame("rx", "TELEMETRY", 3, 50, t_ms=10, mode=1, examples_pos=2, examples_neg=1, hypotheses_pos=1,
+               hypotheses_neg=0, unknown_states=17, homes=1, table_full=0, rx_bad_frames=0, rx_dropped_bytes=0,
+               rx_overflow=0, tx_overflow=0, nacks=0, flash_status=0, ram_used=1709),
+        _event("link", frames_tx=2, frames_rx=4, bytes_tx=36, bytes_rx=92, crc_errors=3, dropped_frames=4,
+               bad_messages=0, retries=1, timeouts=1),
+        {"rec": "pose", "t": 0.0, "phase": "training", "start": 0, "robot_ms": 10, "x": 0.5, "y": 0.4,
+         "theta": 0.0, "laps": 0.25, "cross_m": 0.012, "home": False},
+    ]
+
+
+def _state() -> DashboardState:
+    state = DashboardState()
+    for r in _records():
+        state.apply(r)
+    return state
+
+
+def test_state_folds_the_records() -> None:
+    s = _state()
+    assert (s.examples_pos, s.examples_neg, s.duplicates) == (2, 1, 1)
+    assert (s.hypotheses_pos, s.kb_pos, s.homes, s.ticks) == (1, ["00010000 0010"], 1, 2)
+    assert s.rules == {2: 1, 4: 2, 5: 1}
+    assert (s.action, s.source, s.unknown_states, s.mode) == (Action.R, Source.RANDOM, 17, "learn_rl")
+    assert (s.link.frames_tx, s.link.frames_rx, s.link.bytes_tx, s.link.bytes_rx) == (2, 4, 36, 92)
+    assert (s.link.crc_errors, s.link.dropped_frames, s.link.retries) == (3, 4, 1)
+    # 34 bytes of the busier direction in 10 ms of robot time, at 11 520 bytes/s.
+    assert s.link.utilisation == pytest.approx(18 / 0.010 / 11520)
+
+
+def test_panel_shows_sensors_action_learning_kb_and_link() -> None:
+    console = Console(record=True, width=140, file=io.StringIO(), color_system=None)
+    console.print(render(_state()))
+    text = console.export_text()
+    assert "djsm run · training" in text
+    assert "●1  ○2  ○3  ●4" in text  # the last SENSORS: sensors 1 and 4 over the line
+    assert "R  from random" in text
+    assert "learn_rl" in text
+    assert "+2  -1   (1 known again)" in text
+    assert "1:1" not in text and "2:1  4:2  5:1" in text
+    assert "homes       1   unknown states 17" in text
+    assert "laps        +0.25   1.2 cm off the line" in text
+    assert "11223344 FBLR" in text and "(+)         00010000 0010" in text and "(-)         (none)" in text
+    assert "rule 2: P(+) 00010000 0010" in text and "HOME at 0.0 s (rule 5)" in text
+    assert "2 tx / 4 rx frames, 36 / 92 bytes" in text
+    assert "3 CRC errors, 4 dropped, 1 retries" in text
+    assert "15.6 % of 115200 baud" in text
+
+
+def test_kb_table_grows_and_says_how_many_more() -> None:
+    state = DashboardState()
+    for i in range(13):
+        state.apply(_event("hypothesis", robot_ms=0, sign="-", word=f"{i:08b} 0100"))
+    console = Console(record=True, width=140, file=io.StringIO(), color_system=None)
+    console.print(render(state))
+    text = console.export_text()
+    assert "(-)         00000000 0100" in text and "hypotheses  00000001 0100" in text
+    assert "00001001 0100" in text and "00001010 0100" not in text
+    assert "... 3 more" in text
+
+
+def test_live_panel_on_a_terminal_draws_and_leaves_the_last_one_when_asked() -> None:
+    console = Console(record=True, width=140, file=io.StringIO(), force_terminal=True, color_system=None)
+    with Dashboard(console=console, keep=True) as dash:
+        assert not dash.plain
+        for r in _records():
+            dash.apply(r)
+    text = console.export_text()
+    assert "djsm run · training" in text and "unknown states 17" in text
+
+
+def test_plain_lines_when_not_a_terminal() -> None:
+    out = io.StringIO()
+    with Dashboard(stream=out) as dash:
+        assert dash.plain
+        for r in _records():
+            dash.apply(r)
+        for ms in (5000, 10000, 10010):
+            dash.apply({"rec": "pose", "t": 0.0, "phase": "training", "start": 0, "robot_ms": ms, "x": 0, "y": 0,
+                        "theta": 0, "laps": 0.5, "cross_m": 0, "home": False})
+        dash.apply(_event("phase", phase="evaluation", start=0))
+        dash.apply({"rec": "pose", "t": 0.0, "phase": "evaluation", "start": 0, "robot_ms": 0, "x": 0, "y": 0,
+                    "theta": 0, "laps": 0, "cross_m": 0, "home": False})
+    lines = out.getvalue().splitlines()
+    assert [line.split()[0] for line in lines] == ["training", "training", "evaluation"]
+    assert lines[0] == "training   t=    0.0s laps= +0.25 examples +2/-1 hypotheses +1/-0 homes 1"
+    assert lines[1].startswith("training   t=   10.0s")
+    assert plain_line(dash.state) == lines[-1]
