@@ -6,10 +6,10 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from .commands import bench, config, firmware, flash, kb, replay, run, sweep
+from .commands import bench, config, firmware, flash, kb, replay, report, run, sweep
 from .errors import HostError
 
-COMMANDS = (run, sweep, bench, firmware, config, flash, kb, replay)
+COMMANDS = (run, sweep, bench, firmware, config, flash, kb, replay, report)
 
 
 def build_parser() -> argparse.ArgumentParser:

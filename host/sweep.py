@@ -11,6 +11,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import dataclasses
 from collections.abc import Callable, Iterable, Sequence
+from pathlib import Path
 from typing import Any
 
 from .experiment import RunSpec, run_experiment
@@ -46,3 +47,42 @@ def seed_specs(base: RunSpec, seeds: Iterable[int]) -> list[RunSpec]:
 def summarise(runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
     good = sum(r["result"] == "good" for r in runs)
     return {"good_rate": good / len(runs) if runs else 0.0, "good": good, "count": len(runs)}
+
+
+def summary_figure(runs: Sequence[dict[str, Any]], path: str | Path, title: str = "") -> Path:
+    """One PNG of a sweep: per seed, the evaluation starts passed (green = good), the
+    training time and its HOMEs, and the hypotheses learned per sign."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure  # a sweep that draws nothing does not load matplotlib
+
+    seeds = [r["seed"] for r in runs]
+    fig = Figure(figsize=(max(6.0, 0.35 * len(runs) + 3), 6.5), dpi=150, layout="constrained")
+    passed, train, hyps = fig.subplots(3, 1, sharex=True)
+    colours = ["tab:green" if r["result"] == "good" else "tab:red" for r in runs]
+    starts = max([1, *(len(r["evaluation"]["starts"]) for r in runs)])
+    passed.bar(seeds, [r["evaluation"]["starts_passed"] for r in runs], color=colours)
+    passed.set_ylim(0, starts + 0.2)
+    passed.set_ylabel("starts passed\n(green = good)")
+    summary = summarise(runs)
+    fig.suptitle(f"{title}{': ' if title else ''}{summary['good']}/{summary['count']} good")
+    train.bar(seeds, [r["training"]["sim_seconds"] for r in runs],
+              color=["tab:blue" if r["training"].get("complete") else "tab:grey" for r in runs])
+    for seed, r in zip(seeds, runs):
+        train.annotate(str(r["training"]["homes"]), (seed, r["training"]["sim_seconds"]), ha="center",
+                       va="bottom", fontsize="x-small")
+    train.set_ylabel("training, s\n(blue = complete)")
+    train.set_title("robot time of training; the number over a bar is its HOMEs", fontsize="medium")
+    width = 0.4
+    hyps.bar([s - width / 2 for s in seeds], [len(r["positive"]) for r in runs], width, color="tab:green",
+             label="(+) hypotheses")
+    hyps.bar([s + width / 2 for s in seeds], [len(r["negative"]) for r in runs], width, color="tab:red",
+             label="(-) hypotheses")
+    hyps.set_ylabel("hypotheses")
+    hyps.set_xlabel("seed")
+    hyps.set_xticks(seeds)
+    hyps.legend(fontsize="small")
+    out = Path(path)
+    fig.savefig(out)
+    return out

@@ -10,7 +10,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from ..errors import HostError
-from ..sweep import map_runs, seed_specs, summarise
+from ..sweep import map_runs, seed_specs, summarise, summary_figure
 from .common import add_run_options, spec_from, write_json
 
 NAME = "sweep"
@@ -22,6 +22,7 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seeds", type=int, required=True, help="number of runs (seeds 1..N)")
     p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--figure", metavar="PNG", help="draw a summary figure of the runs into PNG")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -62,4 +63,7 @@ def main(args: argparse.Namespace) -> int:
     print(f"{summary['good']}/{summary['count']} good (good_rate {summary['good_rate']:.2f}), "
           f"{out['timing']['runs_per_min']} runs/min with {args.jobs} jobs")
     write_json(args.json, out)
+    if args.figure:
+        summary_figure(runs, args.figure, f"target {args.target}, variant {args.variant}, track {out['track']}")
+        print(f"figure: {args.figure}")
     return 0

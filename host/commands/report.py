@@ -1,0 +1,21 @@
+"""``djsm report``: PNG figures and a one-page summary of a session log."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..report import make_report
+
+NAME = "report"
+HELP = "draw the figures of a session log (PNG) and a one-page summary"
+
+
+def register(p: argparse.ArgumentParser) -> None:
+    p.add_argument("log", metavar="LOG", help="a session log (JSON Lines) written by djsm")
+    p.add_argument("-o", "--out", metavar="DIR", required=True, help="directory for the PNG files and summary.md")
+
+
+def main(args: argparse.Namespace) -> int:
+    for path in make_report(args.log, args.out):
+        print(path)
+    return 0
