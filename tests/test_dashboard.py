@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -127,3 +128,26 @@ def test_plain_lines_when_not_a_terminal() -> None:
     assert lines[0] == "training   t=    0.0s laps= +0.25 examples +2/-1 hypotheses +1/-0 homes 1"
     assert lines[1].startswith("training   t=   10.0s")
     assert plain_line(dash.state) == lines[-1]
+
+
+def test_world_view_draws_headless(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+    monkeypatch.setenv("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+    pytest.importorskip("pygame")
+    from host.view import WorldView
+    from sim import LineWorld, load_track
+
+    track = load_track(str(Path(__file__).parent / "data" / "ring.json"))
+    world = LineWorld(track)
+    with WorldView(track, size_px=240) as view:
+        view.draw(world, "training")
+        for _ in range(20):
+            world.step(200, 200)
+        view.draw(world, "training")
+        assert view.frames == 2
+        x, y = track.points[0]
+        px = view._px(float(x), float(y))
+        assert view.surface.get_at(px)[:3] == (20, 20, 20)  # the line is drawn where the track is
+        hx, hy = view._px(*world.pose[:2])
+        colours = {tuple(view.surface.get_at((hx + dx, hy + dy)))[:3] for dx in (-2, 0, 2) for dy in (-2, 0, 2)}
+        assert colours - {(245, 245, 240)}, "the robot's body is drawn where the world has it"

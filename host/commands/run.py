@@ -35,6 +35,7 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--inprocess", action="store_true",
                    help="run the firmware in this process on an in-memory port (faster; same bytes)")
     p.add_argument("--quiet", action="store_true", help="no live dashboard")
+    p.add_argument("--view", action="store_true", help="a live window of the simulated world (needs pygame)")
     add_log_options(p)
 
 
@@ -63,6 +64,10 @@ def main(args: argparse.Namespace) -> int:
             ticks: list[TickCallback] = [log.on_tick]
             if not args.quiet:
                 log.subscribe(stack.enter_context(Dashboard()).apply)
+            if args.view:
+                from ..view import WorldView  # pygame is optional: load it only when asked
+
+                ticks.append(stack.enter_context(WorldView(track, title=f"djsm run, seed {spec.seed}")).on_tick)
             result = run_experiment(spec, where, args.flash, on_tick=_chain(ticks), attach=log.attach)
         log.event("result", result=result)
         print(format_kb([parse_word(w) for w in result["positive"]], [parse_word(w) for w in result["negative"]],
