@@ -18,24 +18,27 @@ from typing import Any
 
 from protocol import (
     Action,
+    ConfigImageError,
     ConflictPolicy,
     Drive,
     FirmwareConfig,
     Hello,
     HelloReq,
     KbClear,
+    KbSave,
     Mode,
     Source,
     TargetExpressionError,
     Variant,
     compile_target,
 )
+from protocol.config_image import IMAGE_SIZE
 from protocol.words import format_word
 from sim import EdgeFollower, LineWorld, Observation, SimError, Track, WorldConfig, load_track
 from sim.evaluation import evaluation_starts, run_start, teacher_two_lap_seconds
 
 from . import flasher
-from .errors import UsageError
+from .errors import LinkError, UsageError
 from .firmware_process import FirmwareProcess, InProcessFirmware
 from .link import Link
 from .session import Session
@@ -245,6 +248,8 @@ def run_experiment(spec: RunSpec, where: str = "subprocess", flash: str | None =
         wall_end = time.perf_counter()
         session.set_mode(Mode.IDLE)
         kb = session.read_kb()
+        if flash and where in ("subprocess", "inprocess"):
+            link.command(KbSave())  # the robot keeps what it learned in its flash file
         status = session.status()
         link.drain()
         link_stats = link.stats.as_json()
@@ -291,3 +296,74 @@ def run_experiment(spec: RunSpec, where: str = "subprocess", flash: str | None =
             "where": where if where in ("subprocess", "inprocess") else "port",
         },
     }
+
+
+def evaluate_only(where: str = "subprocess", flash: str | None = None, track_name: str = DEFAULT_TRACK,
+                  seed: int = 1, on_tick: TickCallback | None = None, world_config: WorldConfig = WorldConfig(),
+                  attach: Callable[[Link], None] | None = None) -> dict[str, Any]:
+    """DESIGN section 5 on what the robot already knows: its own config, no upload, no learning.
+
+    ``where`` as for :func:`firmware_link`; with ``flash`` the firmware boots from that
+    file.  ``seed`` seeds the simulated sensors' noise.  The ``evaluation`` block is
+    the one :func:`run_experiment` writes.
+    """
+    try:
+        track = load_track(track_name)
+    except SimError as exc:
+        raise UsageError(str(exc)) from exc
+    wall0 = time.perf_counter()
+    with firmware_link(where, flash, attach) as link:
+        hello = link.request(HelloReq(), lambda m: isinstance(m, Hello), "HELLO")
+        assert isinstance(hello, Hello)
+        image = flasher.read_image(link, IMAGE_SIZE)
+        try:
+            config = FirmwareConfig.from_image(image)
+        except ConfigImageError as exc:
+            raise LinkError(f"the robot's config does not parse: {exc}") from exc
+        world = LineWorld(track, world_config)
+        world.reset(seed=seed)
+        session = Session(link, world, track)
+        evaluation = evaluate(session, config, on_tick)
+        session.set_mode(Mode.IDLE)
+        kb = session.read_kb()
+        status = session.status()
+        link.drain()
+        link_stats = link.stats.as_json()
+    wall_end = time.perf_counter()
+    return {
+        "result": "good" if evaluation["starts_passed"] == len(evaluation["starts"]) else "bad",
+        "target": config.target,
+        "seed": seed,
+        "variant": _enum_name(Variant, config.variant),
+        "track": track.name,
+        "conflict": _enum_name(ConflictPolicy, config.conflict),
+        "positive": [format_word(w) for w in kb.hypotheses_pos],
+        "negative": [format_word(w) for w in kb.hypotheses_neg],
+        "examples": {
+            "positive": [format_word(w) for w in kb.examples_pos],
+            "negative": [format_word(w) for w in kb.examples_neg],
+        },
+        "evaluation": evaluation,
+        "link": link_stats,
+        "firmware": {
+            "ram_used": hello.ram_used,
+            "ram_total": hello.ram_total,
+            "eeprom_used": hello.eeprom_used,
+            "eeprom_total": hello.eeprom_total,
+            "config_crc": f"0x{hello.config_crc:08X}",
+            "fw_version": hello.fw_version,
+            "flash_status": status.flash_status,
+        },
+        "timing": {
+            "wall_s": round(wall_end - wall0, 3),
+            "where": where if where in ("subprocess", "inprocess") else "port",
+        },
+    }
+
+
+def _enum_name(enum: Any, value: int) -> str:
+    try:
+        return str(enum(value).name.lower())
+    except ValueError:
+        return str(value)
+

@@ -31,7 +31,8 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--port", metavar="DEVICE",
                    help="a firmware already running on this device or pyserial URL; "
                         "without it the firmware model is started on a fresh virtual port")
-    p.add_argument("--flash", metavar="FILE", help="keep the firmware's flash in FILE (with the firmware started here)")
+    p.add_argument("--flash", metavar="FILE", help="keep the firmware's flash in FILE (with the firmware started here); "
+                        "the knowledge base learned is saved there at the end")
     p.add_argument("--inprocess", action="store_true",
                    help="run the firmware in this process on an in-memory port (faster; same bytes)")
     p.add_argument("--quiet", action="store_true", help="no live dashboard")
