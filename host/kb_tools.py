@@ -19,7 +19,7 @@ from __future__ import annotations
 import json
 import shutil
 import tempfile
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -300,8 +300,11 @@ def format_report(kb: KnowledgeBase, flash_status: int | None = None, config_crc
 
 
 @contextmanager
-def robot_link(port: str | None = None, flash: str | Path | None = None) -> Iterator[tuple[Link, Hello]]:
+def robot_link(port: str | None = None, flash: str | Path | None = None,
+               attach: Callable[[Link], None] | None = None) -> Iterator[tuple[Link, Hello]]:
     """The link to a robot on ``port``, or to the firmware booted from a copy of ``flash``.
+
+    ``attach`` sees the link before its first frame (a session log).
 
     The copy keeps a read-only look read-only: boot formats a missing or short file,
     and the user's file is not to be changed by looking at it.
@@ -309,7 +312,7 @@ def robot_link(port: str | None = None, flash: str | Path | None = None) -> Iter
     if (port is None) == (flash is None):
         raise UsageError("give either --port DEVICE (a robot on a serial port) or --flash FILE (a flash file)")
     if port is not None:
-        with firmware_link(port) as link:
+        with firmware_link(port, attach=attach) as link:
             yield link, _hello(link)
         return
     source = Path(flash)  # type: ignore[arg-type]
@@ -321,7 +324,7 @@ def robot_link(port: str | None = None, flash: str | Path | None = None) -> Iter
             shutil.copyfile(source, copy)
         except OSError as exc:
             raise UsageError(f"cannot read flash file {source}: {exc.strerror}") from exc
-        with firmware_link("inprocess", str(copy)) as link:
+        with firmware_link("inprocess", str(copy), attach=attach) as link:
             yield link, _hello(link)
 
 
