@@ -241,3 +241,31 @@ def test_the_fast_path_writes_what_json_would(tmp_path: Path) -> None:
     assert lines == [json.dumps(r, separators=(",", ":")) for r in frames]
     assert json.loads(lines[0])["fields"] == {"t_ms": 70000, "adc": [1, 1023, 0, 512]}
     assert len(lines) == len(messages)
+
+
+def _consistent(log: Path, command: str) -> logmod.LogData:
+    """The log of a finished session: its last link counters count exactly its frames."""
+    data = read_log(log)
+    final = data.last_link
+    assert data.header["command"] == command and final is not None
+    assert final["frames_tx"] == len(data.frames("tx")) > 0
+    assert final["frames_rx"] == len([r for r in data.frames("rx") if not r.get("bad")]) > 0
+    return data
+
+
+def test_kb_and_config_sessions_write_their_logs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from host import cli
+
+    flash = tmp_path / "robot.flash"
+    assert cli.main(["run", "--inprocess", "--quiet", "--track", RING, "--max-train-s", "5", "--flash", str(flash),
+                     "--log", str(tmp_path / "run.jsonl")]) == 0
+    assert cli.main(["kb", "show", "--flash", str(flash), "--log", str(tmp_path / "kb.jsonl")]) == 0
+    assert cli.main(["config", "show", "--flash", str(flash), "--log", str(tmp_path / "cfg.jsonl")]) == 0
+    err = capsys.readouterr().err
+    for name in ("run", "kb", "cfg"):
+        assert f"log: {tmp_path / name}.jsonl" in err
+    kb = _consistent(tmp_path / "kb.jsonl", "kb")
+    assert kb.frames("rx", "KB_ITEMS") and kb.meta["kb_command"] == "show"
+    cfg = _consistent(tmp_path / "cfg.jsonl", "config")
+    assert cfg.frames("rx", "CFG_BYTES")
+    _consistent(tmp_path / "run.jsonl", "run")

@@ -11,6 +11,7 @@ from protocol.config_image import IMAGE_SIZE
 
 from .. import config_file, flasher, kb_tools
 from ..errors import LinkError, UsageError
+from ..log import add_log_options, open_session_log
 
 NAME = "config"
 HELP = "the robot's config file: init, build (to .bin / .hex), show (read back from a robot)"
@@ -35,6 +36,7 @@ def register(p: argparse.ArgumentParser) -> None:
     where = show.add_mutually_exclusive_group(required=True)
     where.add_argument("--port", metavar="DEVICE", help="the robot's serial device or pyserial URL")
     where.add_argument("--flash", metavar="FILE", help="a flash file, read without changing it")
+    add_log_options(show)
     show.set_defaults(config_handler=_show)
 
 
@@ -67,9 +69,11 @@ def _build(args: argparse.Namespace) -> int:
 
 
 def _show(args: argparse.Namespace) -> int:
-    with kb_tools.robot_link(args.port, args.flash) as (link, hello):
-        image = flasher.read_image(link, IMAGE_SIZE)
-        found = kb_tools.status(link).flash_status
+    with open_session_log(args, NAME) as log:
+        log.meta(config_command="show", port=args.port, flash=args.flash)
+        with kb_tools.robot_link(args.port, args.flash, attach=log.attach) as (link, hello):
+            image = flasher.read_image(link, IMAGE_SIZE)
+            found = kb_tools.status(link).flash_status
     if flasher.config_crc(image) != hello.config_crc:
         raise LinkError(
             f"the image read back has CRC 0x{flasher.config_crc(image):08X}, "
