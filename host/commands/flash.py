@@ -12,6 +12,7 @@ from protocol import Hello, HelloReq
 from .. import config_file, flasher, kb_tools
 from ..errors import UsageError
 from ..experiment import firmware_link
+from ..log import add_log_options, open_session_log
 
 NAME = "flash"
 HELP = "check a config file, upload it to the robot, read it back and report the new config CRC"
@@ -23,6 +24,7 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--chunk", type=int, default=flasher.DEFAULT_CHUNK,
                    help="bytes per CFG_DATA chunk, 1..200 (default %(default)s)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_log_options(p)
 
 
 def main(args: argparse.Namespace) -> int:
@@ -34,22 +36,26 @@ def main(args: argparse.Namespace) -> int:
     err = Console(stderr=True, highlight=False)
     err.print(f"{args.file}: valid, {len(image)} bytes, config CRC 0x{new_crc:08X}")
     stats = flasher.UploadStats()
-    with firmware_link(args.port) as link:
-        old = link.request(HelloReq(), lambda m: isinstance(m, Hello), "HELLO")
-        assert isinstance(old, Hello)
-        if args.quiet:
-            hello = flasher.upload(link, config, chunk=args.chunk, stats=stats)
-        else:
-            columns = (TextColumn("uploading"), BarColumn(), DownloadColumn())
-            with Progress(*columns, console=err) as bar:
-                task = bar.add_task("upload", total=len(image))
-                hello = flasher.upload(link, config, chunk=args.chunk, stats=stats,
-                                       progress=lambda done, total: bar.update(task, completed=done))
-        after = kb_tools.status(link)
-    faults = ""
-    if stats.resends or stats.restarts:
-        faults = f" ({stats.resends} chunks resent, {stats.restarts} restarts)"
-    print(f"flashed {args.file}: the robot runs config CRC 0x{hello.config_crc:08X} "
-          f"(was 0x{old.config_crc:08X}), read back and verified{faults}")
-    print(f"flash: {kb_tools.flash_status_text(after.flash_status)}")
+    with open_session_log(args, NAME) as log:
+        log.meta(file=args.file, port=args.port, image_size=len(image), config_crc=f"0x{new_crc:08X}")
+        with firmware_link(args.port, attach=log.attach) as link:
+            old = link.request(HelloReq(), lambda m: isinstance(m, Hello), "HELLO")
+            assert isinstance(old, Hello)
+            if args.quiet:
+                hello = flasher.upload(link, config, chunk=args.chunk, stats=stats)
+            else:
+                columns = (TextColumn("uploading"), BarColumn(), DownloadColumn())
+                with Progress(*columns, console=err) as bar:
+                    task = bar.add_task("upload", total=len(image))
+                    hello = flasher.upload(link, config, chunk=args.chunk, stats=stats,
+                                           progress=lambda done, total: bar.update(task, completed=done))
+            after = kb_tools.status(link)
+        log.event("flashed", config_crc=f"0x{hello.config_crc:08X}", previous_crc=f"0x{old.config_crc:08X}",
+                  resends=stats.resends, restarts=stats.restarts)
+        faults = ""
+        if stats.resends or stats.restarts:
+            faults = f" ({stats.resends} chunks resent, {stats.restarts} restarts)"
+        print(f"flashed {args.file}: the robot runs config CRC 0x{hello.config_crc:08X} "
+              f"(was 0x{old.config_crc:08X}), read back and verified{faults}")
+        print(f"flash: {kb_tools.flash_status_text(after.flash_status)}")
     return 0
