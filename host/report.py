@@ -260,11 +260,13 @@ def summary_markdown(data: LogData, s: Series, images: list[Path]) -> str:
         lines += [f"| {k} | {v} |" for k, v in spec.items()]
         lines.append("")
     if result is not None:
-        t, e = result["training"], result["evaluation"]
-        lines += [f"**Result: {result['result']}**, {e['starts_passed']}/{len(e['starts'])} evaluation starts "
-                  f"passed. Training: {t['sim_seconds']:.1f} s of robot time, {t['laps']:.2f} laps, "
-                  f"{t['examples_pos']} (+) / {t['examples_neg']} (-) examples, {t['homes']} homes"
-                  f"{'' if t['complete'] else ' (stopped at the time cap)'}.", ""]
+        e, t = result["evaluation"], result.get("training")  # `djsm evaluate` trains nothing
+        verdict = f"**Result: {result['result']}**, {e['starts_passed']}/{len(e['starts'])} evaluation starts passed."
+        if t is not None:
+            verdict += (f" Training: {t['sim_seconds']:.1f} s of robot time, {t['laps']:.2f} laps, "
+                        f"{t['examples_pos']} (+) / {t['examples_neg']} (-) examples, {t['homes']} homes"
+                        f"{'' if t['complete'] else ' (stopped at the time cap)'}.")
+        lines += [verdict, ""]
         positive = [parse_word(w) for w in result["positive"]]
         negative = [parse_word(w) for w in result["negative"]]
     else:

@@ -253,7 +253,7 @@ def _consistent(log: Path, command: str) -> logmod.LogData:
     return data
 
 
-def test_kb_and_config_sessions_write_their_logs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_kb_config_and_evaluate_sessions_write_their_logs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     from host import cli
 
     flash = tmp_path / "robot.flash"
@@ -261,9 +261,14 @@ def test_kb_and_config_sessions_write_their_logs(tmp_path: Path, capsys: pytest.
                      "--log", str(tmp_path / "run.jsonl")]) == 0
     assert cli.main(["kb", "show", "--flash", str(flash), "--log", str(tmp_path / "kb.jsonl")]) == 0
     assert cli.main(["config", "show", "--flash", str(flash), "--log", str(tmp_path / "cfg.jsonl")]) == 0
+    assert cli.main(["evaluate", "--flash", str(flash), "--inprocess", "--quiet", "--track", RING,
+                     "--log", str(tmp_path / "eval.jsonl")]) == 0
     err = capsys.readouterr().err
-    for name in ("run", "kb", "cfg"):
+    for name in ("run", "kb", "cfg", "eval"):
         assert f"log: {tmp_path / name}.jsonl" in err
+    evaluation = _consistent(tmp_path / "eval.jsonl", "evaluate")
+    assert {p["phase"] for p in evaluation.poses()} == {"evaluation"}
+    assert evaluation.result is not None and "training" not in evaluation.result
     kb = _consistent(tmp_path / "kb.jsonl", "kb")
     assert kb.frames("rx", "KB_ITEMS") and kb.meta["kb_command"] == "show"
     cfg = _consistent(tmp_path / "cfg.jsonl", "config")

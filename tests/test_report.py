@@ -10,7 +10,7 @@ from matplotlib.image import imread
 from test_log import RING, LoggedRun, logged_run
 
 from host import cli
-from host.experiment import RunSpec
+from host.experiment import RunSpec, run_experiment
 from host.log import SessionLog, read_log
 from host.report import make_report, series
 from host.sweep import map_runs, seed_specs, summary_figure
@@ -78,3 +78,21 @@ def test_djsm_sweep_figure_option(tmp_path: Path, capsys: pytest.CaptureFixture[
                      "--quiet", "--figure", str(out)])
     assert code == 0 and f"figure: {out}" in capsys.readouterr().out
     assert_png(out)
+
+
+def test_report_of_an_evaluation_without_training(tmp_path: Path) -> None:
+    from host.experiment import evaluate_only
+
+    flash = tmp_path / "robot.flash"
+    path = tmp_path / "eval.jsonl"
+    spec = RunSpec(seed=5, track=RING, max_train_s=10.0)
+    run_experiment(spec, where="inprocess", flash=str(flash))
+    with SessionLog(path, "evaluate") as log:
+        log.meta(track=spec.load_track().to_dict())
+        result = evaluate_only("inprocess", str(flash), RING, seed=5, on_tick=log.on_tick, attach=log.attach)
+        log.event("result", result=result)
+    files = make_report(path, tmp_path / "r")
+    assert [f.name for f in files] == ["path.png", "learning.png", "timeline.png", "summary.md"]
+    assert_png(files[0])
+    page = files[-1].read_text()
+    assert f"**Result: {result['result']}**" in page and "Training:" not in page

@@ -5,14 +5,16 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from protocol.limits import DEFAULT_BAUD
 from protocol.words import parse_word
-from sim import BUILTIN_TRACKS
+from sim import BUILTIN_TRACKS, SimError, load_track
 
+from ..dashboard import Dashboard
 from ..errors import UsageError
 from ..experiment import DEFAULT_TRACK, evaluate_only
 from ..kb_table import format_kb
 from ..kb_tools import flash_status_text
-from ..live import LiveProgress
+from ..log import add_log_options, open_session_log
 from .common import write_json
 
 NAME = "evaluate"
@@ -30,7 +32,8 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--inprocess", action="store_true",
                    help="run the firmware in this process on an in-memory port (faster; same bytes)")
     p.add_argument("--json", metavar="FILE", help="write the result as JSON to FILE")
-    p.add_argument("--quiet", action="store_true", help="no live progress")
+    p.add_argument("--quiet", action="store_true", help="no live dashboard")
+    add_log_options(p)
 
 
 def main(args: argparse.Namespace) -> int:
@@ -39,18 +42,32 @@ def main(args: argparse.Namespace) -> int:
     if not 0 <= args.seed <= 0xFFFFFFFF:
         raise UsageError(f"--seed {args.seed} out of range 0..4294967295")
     where = args.port or ("inprocess" if args.inprocess else "subprocess")
-    if args.quiet:
-        result = evaluate_only(where, args.flash, args.track, args.seed)
-    else:
-        with LiveProgress() as live:
-            result = evaluate_only(where, args.flash, args.track, args.seed, on_tick=live)
-    print(format_kb([parse_word(w) for w in result["positive"]], [parse_word(w) for w in result["negative"]],
-                    result["result"]))
-    e = result["evaluation"]
-    print(
-        f"evaluation on {result['track']}: {e['starts_passed']}/{len(e['starts'])} starts passed, "
-        f"{e['laps']:.2f} laps; config CRC {result['firmware']['config_crc']}; "
-        f"flash: {flash_status_text(result['firmware']['flash_status'])}; wall {result['timing']['wall_s']:.1f} s"
-    )
-    write_json(args.json, result)
+    with open_session_log(args, NAME) as log:
+        log.meta(where=where, flash=args.flash, seed=args.seed, baud=DEFAULT_BAUD,
+                 track=_track_dict(args.track))
+        if args.quiet:
+            result = evaluate_only(where, args.flash, args.track, args.seed, on_tick=log.on_tick, attach=log.attach)
+        else:
+            with Dashboard() as dashboard:
+                log.subscribe(dashboard.apply)
+                result = evaluate_only(where, args.flash, args.track, args.seed, on_tick=log.on_tick,
+                                       attach=log.attach)
+        log.event("result", result=result)
+        print(format_kb([parse_word(w) for w in result["positive"]], [parse_word(w) for w in result["negative"]],
+                        result["result"]))
+        e = result["evaluation"]
+        print(
+            f"evaluation on {result['track']}: {e['starts_passed']}/{len(e['starts'])} starts passed, "
+            f"{e['laps']:.2f} laps; config CRC {result['firmware']['config_crc']}; "
+            f"flash: {flash_status_text(result['firmware']['flash_status'])}; wall {result['timing']['wall_s']:.1f} s"
+        )
+        write_json(args.json, result)
     return 0
+
+
+def _track_dict(name: str) -> dict[str, object] | None:
+    """The track for the report's path figure; a bad name is evaluate_only's to report."""
+    try:
+        return load_track(name).to_dict()
+    except SimError:
+        return None
