@@ -85,7 +85,6 @@ class DashboardState:
     kb_pos: list[str] = dataclasses.field(default_factory=list)
     kb_neg: list[str] = dataclasses.field(default_factory=list)
     recent: collections.deque[str] = dataclasses.field(default_factory=lambda: collections.deque(maxlen=5))
-    errors: int = 0
     link: LinkView = dataclasses.field(default_factory=LinkView)
     baud: int = DEFAULT_BAUD
     control_period_ms: int = DEFAULT_CONTROL_PERIOD_MS
@@ -206,10 +205,8 @@ class DashboardState:
             link.timeouts = r["timeouts"]
         elif name == "nack":
             self.link.nacks += 1
-            self.errors += 1
             self.recent.append(f"NACK {r['code']} for {r['type']}")
         elif name == "error" or name == "bad_frame":
-            self.errors += 1
             self.recent.append(f"{r.get('error', 'bad frame')}: {r.get('message', r.get('type', ''))}")
         elif name == "config":
             self.recent.append(f"config now {r['config_crc']}")

@@ -160,7 +160,6 @@ class JsonlWriter:
             raise LogError(f"cannot write the log {path}: {exc.strerror or exc}") from exc
         self._encode = json.JSONEncoder(separators=(",", ":"), check_circular=False).encode
         self._last_flush = time.perf_counter()
-        self.records = 0
         atexit.register(self.close)
 
     def write(self, record: Record, now: float) -> bool:
@@ -173,7 +172,6 @@ class JsonlWriter:
         if fh is None:
             raise LogError(f"the log {self.path} is already closed")
         fh.write(line + "\n")
-        self.records += 1
         if now - self._last_flush >= FLUSH_S:
             fh.flush()
             self._last_flush = now
