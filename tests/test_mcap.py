@@ -17,13 +17,15 @@ from host.mcap_export import export_mcap
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory: pytest.TempPathFactory) -> LoggedRun:
-    return logged_run(tmp_path_factory.mktemp("mcap"), seed=4, max_train_s=20.0)
+def exported(tmp_path_factory: pytest.TempPathFactory) -> tuple[LoggedRun, Path, dict[str, int]]:
+    tmp = tmp_path_factory.mktemp("mcap")
+    run = logged_run(tmp, seed=4, max_train_s=20.0)
+    out = tmp / "run.mcap"
+    return run, out, export_mcap(run.log, out)
 
 
-def test_every_record_is_on_its_channel(run: LoggedRun, tmp_path: Path) -> None:
-    out = tmp_path / "run.mcap"
-    counts = export_mcap(run.log, out)
+def test_every_record_is_on_its_channel(exported: tuple[LoggedRun, Path, dict[str, int]]) -> None:
+    run, out, counts = exported
     data = read_log(run.log)
     want = Counter(f"/link/{r['dir']}/{'bad' if r.get('bad') else r['type']}" for r in data.frames())
     want.update(f"/events/{r['event']}" for r in data.events())
@@ -40,9 +42,8 @@ def test_every_record_is_on_its_channel(run: LoggedRun, tmp_path: Path) -> None:
     assert {c.message_encoding for c in summary.channels.values()} == {"json"}
 
 
-def test_messages_carry_the_decoded_fields_and_the_pose(run: LoggedRun, tmp_path: Path) -> None:
-    out = tmp_path / "run.mcap"
-    export_mcap(run.log, out)
+def test_messages_carry_the_decoded_fields_and_the_pose(exported: tuple[LoggedRun, Path, dict[str, int]]) -> None:
+    run, out, _ = exported
     data = read_log(run.log)
     drives = data.frames("rx", "DRIVE")
     poses = data.poses()
