@@ -65,6 +65,8 @@ class Learner:
         features = FEATURES.get(config.variant, Features())
         self.moves = features.moves
         self.closed = features.closed
+        self.keep_goal = features.keep_goal
+        self.strict = features.strict
         self.mode = int(config.boot_mode)
         self.unknown_states = 0
         self.homes = 0
@@ -114,6 +116,11 @@ class Learner:
                     self._classify(self.hold_s, self.hold_action, s, t_ms)
                 self._clear_hold()
             elif t_ms - self.hold_t0 >= self.timeout_ms and (random_hold or self.closed):
+                if judged and self.keep_goal and self.target(s):
+                    # The goal held for the whole timeout: the action is good here.
+                    self._store(Sign.POS, make_word(s, self.hold_action), 4, t_ms)
+                    self.hold_t0 = t_ms
+                    return self._drive(t_ms, self.hold_action, self.hold_source)
                 if judged:
                     return self._rule5(t_ms)
                 self._clear_hold()  # work mode: draw again, nobody to send home
@@ -208,7 +215,7 @@ class Learner:
         if not t0:
             rule, sign = (2, Sign.POS) if t1 else (1, Sign.NEG)
         else:
-            rule, sign = (4, Sign.POS) if t1 else (3, Sign.POS)
+            rule, sign = (4, Sign.POS) if t1 else (3, Sign.NEG if self.strict else Sign.POS)
         self._store(sign, make_word(s0, action), rule, t_ms)
 
     def _rule5(self, t_ms: int) -> Drive:

@@ -21,6 +21,12 @@ class Features:
     ban: bool = False
     #: Classify the outcome of every action by rules 1-5, not only of random draws.
     closed: bool = False
+    #: Rule 5 only off the target: a state that keeps T for the whole timeout is the
+    #: goal kept (a (+)example under rule 4, S' = S), not a robot that is stuck.
+    keep_goal: bool = False
+    #: Rule 3 negative: an action that loses the target (T(S)=1, T(S')=0) is not good,
+    #: so actions that keep T are learned where the paper keeps the first one tried.
+    strict: bool = False
 
 
 FORWARD_MOVES = (Action.F, Action.L, Action.R)
@@ -33,4 +39,14 @@ FEATURES: dict[int, Features] = {
     Variant.CLOSED_BAN: Features(ban=True, closed=True),
     Variant.FORWARD_BAN: Features(moves=FORWARD_MOVES, ban=True),
     Variant.FORWARD_CLOSED_BAN: Features(moves=FORWARD_MOVES, ban=True, closed=True),
+    Variant.GOAL: Features(keep_goal=True),
+    Variant.FORWARD_GOAL: Features(moves=FORWARD_MOVES, keep_goal=True),
+    Variant.FORWARD_CLOSED_GOAL: Features(moves=FORWARD_MOVES, closed=True, keep_goal=True),
+    Variant.FORWARD_CLOSED_BAN_GOAL: Features(moves=FORWARD_MOVES, ban=True, closed=True, keep_goal=True),
+    Variant.STRICT: Features(strict=True),
+    Variant.FORWARD_STRICT_GOAL: Features(moves=FORWARD_MOVES, strict=True, keep_goal=True),
+    Variant.FORWARD_STRICT_BAN_GOAL: Features(moves=FORWARD_MOVES, strict=True, ban=True, keep_goal=True),
+    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL: Features(
+        moves=FORWARD_MOVES, strict=True, ban=True, closed=True, keep_goal=True
+    ),
 }

@@ -127,6 +127,14 @@ class Variant(IntEnum):
     CLOSED_BAN = 4
     FORWARD_BAN = 5
     FORWARD_CLOSED_BAN = 6
+    GOAL = 7  # rule 5 only off the target: keeping T for the whole timeout is positive
+    FORWARD_GOAL = 8
+    FORWARD_CLOSED_GOAL = 9
+    FORWARD_CLOSED_BAN_GOAL = 10
+    STRICT = 11  # rule 3 negative: losing the target is not good
+    FORWARD_STRICT_GOAL = 12
+    FORWARD_STRICT_BAN_GOAL = 13
+    FORWARD_CLOSED_STRICT_BAN_GOAL = 14
 
 
 class ConflictPolicy(IntEnum):
