@@ -1,0 +1,30 @@
+"""``djsm results``: regenerate docs/results.md and its figures (resumable)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..results import Plan, regenerate
+from .bench import machine
+
+NAME = "results"
+HELP = "run the result sweeps (resuming) and write docs/results.md with its figures"
+
+
+def register(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", default="docs", help="folder of results.md; runs and figures go to OUT/results/")
+    p.add_argument("--seeds", type=int, default=100, help="seeds per target and track for sections 1 and 2")
+    p.add_argument("--ablation-seeds", type=int, default=30, help="seeds per variant and target of the ablation")
+    p.add_argument("--baseline-seeds", type=int, default=10, help="seeds per budget of the Q-learning comparison")
+    p.add_argument("--ablation", default="", help="comma-separated variants for the ablation table")
+    p.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+
+
+def main(args: argparse.Namespace) -> int:
+    plan = Plan(seeds=args.seeds, ablation_seeds=args.ablation_seeds, baseline_seeds=args.baseline_seeds,
+                ablation=tuple(v for v in args.ablation.split(",") if v))
+    path = regenerate(Path(args.out), plan, args.jobs, lambda t: print(t, file=sys.stderr, flush=True), machine())
+    print(f"wrote {path}")
+    return 0

@@ -1,0 +1,352 @@
+"""``djsm results``: regenerate docs/results.md and its figures from sweeps.
+
+Every number in docs/results.md comes from runs this module makes: each run is a
+pure function of its :class:`~host.experiment.RunSpec`, kept as one JSON line in
+``runs.jsonl`` next to the page, so an interrupted regeneration resumes where it
+stopped and a reader can load every run.  The plan (what is swept) is the list of
+``Study`` objects below.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import statistics
+from collections.abc import Callable, Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+from protocol.words import parse_word
+from sim import BUILTIN_TRACKS
+
+from .experiment import DEFAULT_VARIANT, RunSpec
+from .kb_table import format_kb
+from .sweep import map_runs
+
+PAPER_TARGETS = ("P2", "P1 OR P2 OR P3 OR P4")
+#: Targets the project was never tuned on (the generalisation check).
+NEW_TARGETS = ("P3", "P2 OR P3", "P1 OR P2")
+#: Track files the project was never tuned on, shipped with the results.
+NEW_TRACKS = ("docs/results/tracks/hairpin.json", "docs/results/tracks/kidney.json")
+
+Log = Callable[[str], None]
+
+
+@dataclasses.dataclass(frozen=True)
+class Study:
+    """One table of the results: runs of some variants over targets, tracks and seeds."""
+
+    name: str
+    variants: tuple[str, ...]
+    targets: tuple[str, ...]
+    tracks: tuple[str, ...]
+    seeds: int
+    mode: str = "rl"
+
+    def specs(self) -> list[RunSpec]:
+        return [
+            RunSpec(target=t, seed=s, track=tr, variant=v, mode=self.mode)
+            for v in self.variants for t in self.targets for tr in self.tracks
+            for s in range(1, self.seeds + 1)
+        ]
+
+
+def spec_key(spec: RunSpec) -> str:
+    return json.dumps(dataclasses.asdict(spec), sort_keys=True)
+
+
+class RunStore:
+    """runs.jsonl: one line per run, ``{"spec": ..., "result": ...}``."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.runs: dict[str, dict[str, Any]] = {}
+        if path.exists():
+            for line in path.read_text().splitlines():
+                if line.strip():
+                    row = json.loads(line)
+                    self.runs[spec_key(RunSpec(**row["spec"]))] = row["result"]
+
+    def missing(self, specs: Iterable[RunSpec]) -> list[RunSpec]:
+        return [s for s in specs if spec_key(s) not in self.runs]
+
+    def add(self, spec: RunSpec, result: dict[str, Any]) -> None:
+        self.runs[spec_key(spec)] = result
+        with self.path.open("a") as f:
+            f.write(json.dumps({"spec": dataclasses.asdict(spec), "result": result}) + "\n")
+
+    def get(self, specs: Iterable[RunSpec]) -> list[dict[str, Any]]:
+        return [self.runs[spec_key(s)] for s in specs if spec_key(s) in self.runs]
+
+
+def _identity(variant: str, target: str, seed: int, mode: str, track_name: str) -> tuple[str, str, int, str, str]:
+    return (variant, target, seed, mode, track_name)
+
+
+def run_study(study: Study, store: RunStore, jobs: int, log: Log) -> list[dict[str, Any]]:
+    """The runs of ``study``, making those the store does not hold yet."""
+    specs = study.specs()
+    todo = store.missing(specs)
+    if todo:
+        log(f"{study.name}: {len(todo)} of {len(specs)} runs to do")
+        names = {tr: RunSpec(track=tr).load_track().name for tr in study.tracks}
+        by_identity = {_identity(s.variant, s.target, s.seed, s.mode, names[s.track]): s for s in todo}
+        done = [0]
+
+        def save(result: dict[str, Any]) -> None:
+            key = _identity(result["variant"], result["target"], result["seed"], result["mode"], result["track"])
+            store.add(by_identity[key], result)
+            done[0] += 1
+            if done[0] % 25 == 0 or done[0] == len(todo):
+                log(f"  {study.name}: {done[0]}/{len(todo)}")
+
+        map_runs(todo, jobs, save)
+    return store.get(specs)
+
+
+# --- summaries ---------------------------------------------------------------------
+
+
+def _pct(n: int, d: int) -> str:
+    return f"{100.0 * n / d:.0f}%" if d else "-"
+
+
+def summarise(runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    n = len(runs)
+    good = sum(r["result"] == "good" for r in runs)
+    train_s = [r["training"]["sim_seconds"] for r in runs]
+    laps = [r["training"]["laps"] for r in runs]
+    return {
+        "runs": n,
+        "good": good,
+        "good_rate": good / n if n else 0.0,
+        "train_s_median": statistics.median(train_s) if n else 0.0,
+        "train_s_p90": sorted(train_s)[int(0.9 * (n - 1))] if n else 0.0,
+        "laps_median": statistics.median(laps) if n else 0.0,
+        "complete": sum(r["training"]["complete"] for r in runs),
+        "within_two_laps": sum(r["training"]["complete"] and r["training"]["laps"] <= 2.0 for r in runs),
+        "pos_median": statistics.median(len(r["positive"]) for r in runs) if n else 0,
+        "neg_median": statistics.median(len(r["negative"]) for r in runs) if n else 0,
+        "no_negative": sum(not r["negative"] for r in runs),
+    }
+
+
+def table(rows: Sequence[tuple[str, ...]], header: tuple[str, ...]) -> str:
+    out = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    out += ["| " + " | ".join(row) + " |" for row in rows]
+    return "\n".join(out)
+
+
+def summary_rows(groups: dict[tuple[str, ...], list[dict[str, Any]]]) -> list[tuple[str, ...]]:
+    rows = []
+    for key, runs in groups.items():
+        s = summarise(runs)
+        rows.append((*key, f"{s['good']}/{s['runs']} ({_pct(s['good'], s['runs'])})",
+                     f"{s['train_s_median']:.0f} / {s['train_s_p90']:.0f}", f"{s['laps_median']:.2f}",
+                     f"{s['within_two_laps']}/{s['runs']}", f"{s['pos_median']:g} / {s['neg_median']:g}",
+                     f"{s['no_negative']}/{s['runs']}"))
+    return rows
+
+
+SUMMARY_HEADER = ("good", "training s (median / p90)", "training laps (median)",
+                  "complete within 2 laps", "(+)/(−) hypotheses (median)", "runs without (−)")
+
+
+def group(runs: Iterable[dict[str, Any]], *keys: str) -> dict[tuple[str, ...], list[dict[str, Any]]]:
+    out: dict[tuple[str, ...], list[dict[str, Any]]] = {}
+    for r in runs:
+        out.setdefault(tuple(str(r[k]) for k in keys), []).append(r)
+    return out
+
+
+def example_tables(runs: Sequence[dict[str, Any]], count: int = 3) -> str:
+    """The first ``count`` runs' knowledge bases as the paper prints them."""
+    parts = []
+    for r in runs[:count]:
+        kb = format_kb([parse_word(w) for w in r["positive"]], [parse_word(w) for w in r["negative"]], r["result"])
+        parts.append(f"seed {r['seed']}, track {r['track']}:\n\n```\n{kb}\n```")
+    return "\n\n".join(parts)
+
+
+# --- figures -------------------------------------------------------------------------
+
+
+def figure_good_rates(groups: dict[tuple[str, ...], list[dict[str, Any]]], path: Path, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    labels = [" / ".join(k) for k in groups]
+    rates = [summarise(v)["good_rate"] * 100 for v in groups.values()]
+    fig, ax = plt.subplots(figsize=(8, 0.35 * len(labels) + 1.2))
+    ax.barh(range(len(labels)), rates, color="#3b7dd8")
+    ax.set_yticks(range(len(labels)), labels, fontsize=8)
+    ax.invert_yaxis()
+    ax.set_xlim(0, 100)
+    ax.axvline(95, color="#c33", lw=1, ls="--")
+    ax.set_xlabel("good runs, %")
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def figure_training(groups: dict[tuple[str, ...], list[dict[str, Any]]], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+    for key, runs in groups.items():
+        label = " / ".join(key)
+        axes[0].hist([r["training"]["sim_seconds"] for r in runs], bins=30, range=(0, 300), histtype="step", label=label)
+        axes[1].hist([r["training"]["laps"] for r in runs], bins=30, range=(0, 6), histtype="step", label=label)
+    axes[0].set_xlabel("training, simulated s")
+    axes[1].set_xlabel("training, laps")
+    for ax in axes:
+        ax.set_ylabel("runs")
+    axes[1].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+# --- the page ------------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class Plan:
+    """How many seeds each part of the page gets (the command's options)."""
+
+    seeds: int = 100
+    ablation_seeds: int = 30
+    baseline_seeds: int = 10
+    teacher_seeds: int = 10
+    recommended: str = DEFAULT_VARIANT
+    ablation: tuple[str, ...] = ()
+    tracks: tuple[str, ...] = tuple(BUILTIN_TRACKS)
+    new_tracks: tuple[str, ...] = NEW_TRACKS
+    new_targets: tuple[str, ...] = NEW_TARGETS
+    budgets: tuple[float, ...] = (15.0, 30.0, 60.0, 120.0, 300.0)
+
+    def studies(self) -> dict[str, Study]:
+        first = self.tracks[:1]
+        return {
+            "reproduction": Study("reproduction", ("paper",), PAPER_TARGETS, self.tracks, self.seeds),
+            "recommended": Study("recommended", (self.recommended,), PAPER_TARGETS, self.tracks, self.seeds),
+            "ablation": Study("ablation", self.ablation, PAPER_TARGETS, first, self.ablation_seeds),
+            "generalisation": Study("generalisation", (self.recommended,), self.new_targets + PAPER_TARGETS[:1],
+                                    self.new_tracks + first, self.ablation_seeds),
+            "teacher": Study("teacher", ("paper",), PAPER_TARGETS[:1], self.tracks, self.teacher_seeds,
+                             mode="teacher"),
+        }
+
+
+def regenerate(out: Path, plan: Plan, jobs: int, log: Log, machine: dict[str, Any]) -> Path:
+    """Run what the store lacks, then write ``out/results.md`` and its figures."""
+    out.mkdir(parents=True, exist_ok=True)
+    fig_dir = out / "results"
+    fig_dir.mkdir(exist_ok=True)
+    store = RunStore(fig_dir / "runs.jsonl")
+    runs = {name: run_study(study, store, jobs, log) for name, study in plan.studies().items()}
+    baseline_text = _baseline_section(plan, jobs, log, fig_dir)
+    page = _page(plan, runs, fig_dir, baseline_text, machine)
+    path = out / "results.md"
+    path.write_text(page)
+    return path
+
+
+def _baseline_section(plan: Plan, jobs: int, log: Log, fig_dir: Path) -> str:
+    from . import baseline
+
+    rows = []
+    parts = []
+    cache = fig_dir / "baseline.jsonl"
+    done = {}
+    if cache.exists():
+        for line in cache.read_text().splitlines():
+            row = json.loads(line)
+            done[(row["method"], row["target"], row["track"], row["seed"], row["budget_s"])] = row
+    for target in PAPER_TARGETS:
+        tasks = baseline.make_tasks(target, plan.tracks[0], range(1, plan.baseline_seeds + 1), plan.budgets,
+                                    plan.recommended)
+        todo = [t for t in tasks if (t.method, t.target, t.track, t.seed, t.budget_s) not in done]
+        if todo:
+            log(f"baseline {target}: {len(todo)} runs to do")
+            for row in baseline.map_tasks(todo, jobs):
+                done[(row["method"], row["target"], row["track"], row["seed"], row["budget_s"])] = row
+                with cache.open("a") as f:
+                    f.write(json.dumps(row) + "\n")
+        rows = [done[(t.method, t.target, t.track, t.seed, t.budget_s)] for t in tasks]
+        title = f"target {target}, track {plan.tracks[0]}"
+        parts.append("```\n" + baseline.format_table(baseline.summarise(rows), title) + "\n```")
+    return "\n\n".join(parts)
+
+
+def _page(plan: Plan, runs: dict[str, list[dict[str, Any]]], fig_dir: Path, baseline_text: str,
+          machine: dict[str, Any]) -> str:
+    rel = fig_dir.name
+    repro = group(runs["reproduction"], "variant", "target", "track")
+    rec = group(runs["recommended"], "variant", "target", "track")
+    figure_good_rates({**repro, **rec}, fig_dir / "good_rate.png", "good runs per variant, target, track")
+    figure_training(group(runs["reproduction"] + runs["recommended"], "variant", "target"), fig_dir / "training.png")
+    abl = group(runs["ablation"], "variant", "target")
+    if abl:
+        figure_good_rates(abl, fig_dir / "ablation.png", f"each idea alone and combined (oval, {plan.ablation_seeds} seeds)")
+    gen = group(runs["generalisation"], "variant", "target", "track")
+    head = ("variant", "target", "track")
+    lines = [
+        "# Results",
+        "",
+        "Regenerated by `djsm results` (every figure and table on this page is its output;",
+        f"each run is one line of `{rel}/runs.jsonl`). Machine: {machine.get('cores')} cores, "
+        f"{machine.get('cpu')}, Python {machine.get('python')}.",
+        "",
+        "A run trains from the track's home pose until a whole lap passes without an unknown state (or 300 s of",
+        "simulated time), then is judged by the design's evaluation: learning frozen, four starts on the line,",
+        "each must make two laps within three times the built-in teacher's time without leaving the line.",
+        "",
+        "## 1. The paper's method, reproduced (variant `paper`)",
+        "",
+        table(summary_rows(repro), head + SUMMARY_HEADER),
+        "",
+        f"![good rate]({rel}/good_rate.png)",
+        "",
+        f"![training time]({rel}/training.png)",
+        "",
+    ]
+    for target in PAPER_TARGETS:
+        sel = [r for r in runs["reproduction"] if r["target"] == target]
+        lines += [f"Example knowledge bases, target `{target}` (the first three runs):", "",
+                  example_tables(sel), ""]
+    lines += [
+        f"## 2. Beating the paper: variant `{plan.recommended}`",
+        "",
+        table(summary_rows(rec), head + SUMMARY_HEADER),
+        "",
+    ]
+    for target in PAPER_TARGETS:
+        sel = [r for r in runs["recommended"] if r["target"] == target]
+        lines += [f"Example knowledge bases, target `{target}`:", "", example_tables(sel), ""]
+    if abl:
+        lines += [f"### Each idea, alone and combined (track {plan.tracks[0]})", "",
+                  table(summary_rows(abl), ("variant", "target") + SUMMARY_HEADER), "",
+                  f"![ablation]({rel}/ablation.png)", ""]
+    lines += [
+        "### On tracks and targets the project was never tuned on",
+        "",
+        table(summary_rows(gen), head + SUMMARY_HEADER),
+        "",
+        "## 3. Against tabular Q-learning at equal budgets of simulated training time",
+        "",
+        baseline_text,
+        "",
+        "## 4. Learning from the teacher (variant `paper`, teacher mode)",
+        "",
+        table(summary_rows(group(runs["teacher"], "variant", "target", "track")), head + SUMMARY_HEADER),
+        "",
+    ]
+    lines += ["Example knowledge bases learned from the teacher:", "", example_tables(runs["teacher"], 2), ""]
+    return "\n".join(lines)

@@ -1,0 +1,35 @@
+"""djsm results: every table comes from stored runs; a second call resumes and redoes nothing."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from host.results import Plan, RunStore, regenerate, spec_key
+
+RING = str(Path(__file__).parent / "data" / "ring.json")
+
+
+def test_regenerate_writes_the_page_from_runs_and_resumes(tmp_path: Path) -> None:
+    plan = Plan(seeds=1, ablation_seeds=1, baseline_seeds=1, teacher_seeds=1, tracks=(RING,),
+                new_tracks=(), new_targets=("P3",), ablation=("paper", "forward"), budgets=(10.0,))
+    logged: list[str] = []
+    page = regenerate(tmp_path, plan, 2, logged.append, {"cores": 2, "cpu": "test", "python": "3"})
+    text = page.read_text()
+    store = RunStore(tmp_path / "results" / "runs.jsonl")
+    runs = list(store.runs.values())
+    planned = {spec_key(s) for study in plan.studies().values() for s in study.specs()}
+    assert set(store.runs) == planned
+    for r in runs:
+        assert f"{r['result']}" in text
+    assert "## 1. The paper's method" in text and "11223344 FBLR" in text
+    for png in ("good_rate.png", "training.png", "ablation.png"):
+        data = (tmp_path / "results" / png).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 1000
+    baseline_rows = [json.loads(l) for l in (tmp_path / "results" / "baseline.jsonl").read_text().splitlines()]
+    assert {r["method"] for r in baseline_rows} == {"djsm", "qlearning"}
+    before = (tmp_path / "results" / "runs.jsonl").read_text()
+    logged.clear()
+    regenerate(tmp_path, plan, 2, logged.append, {"cores": 2})
+    assert (tmp_path / "results" / "runs.jsonl").read_text() == before, "a second call redoes nothing"
+    assert not any("to do" in line for line in logged)
