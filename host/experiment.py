@@ -64,6 +64,8 @@ class RunSpec:
     mode: str = "rl"
     conflict: str = "specific"
     max_train_s: float = DEFAULT_MAX_TRAIN_S
+    #: Also stop training after this many laps of progress (None: no such cap).
+    max_train_laps: float | None = None
     timeout_ms: int = FirmwareConfig.timeout_ms
 
     def firmware_config(self) -> FirmwareConfig:
@@ -151,7 +153,7 @@ def firmware_link(where: str, flash: str | None = None,
 
 def train(session: Session, spec: RunSpec, on_tick: TickCallback | None = None) -> dict[str, Any]:
     """Train until a whole lap passes without an unknown state (or a new example, for
-    the teacher), or until ``max_train_s`` of simulated time."""
+    the teacher), or until ``max_train_s`` of simulated time or ``max_train_laps``."""
     world, track = session.world, session.track
     teacher = EdgeFollower() if spec.mode == "teacher" else None
     if teacher is None:
@@ -184,6 +186,8 @@ def train(session: Session, spec: RunSpec, on_tick: TickCallback | None = None) 
             mark = obs.progress_m
         if mark is not None and abs(obs.progress_m - mark) >= track.length:
             complete = True
+            break
+        if spec.max_train_laps is not None and laps + abs(obs.progress_m) / track.length >= spec.max_train_laps:
             break
         obs = world.step(drive.pwm_left, drive.pwm_right)
     laps += abs(obs.progress_m) / track.length

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import argparse
 
-from ..report import make_report
-
 NAME = "report"
 HELP = "draw the figures of a session log (PNG) and a one-page summary"
 
@@ -16,6 +14,8 @@ def register(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from ..report import make_report  # matplotlib: paid for by the command that draws, not by every djsm
+
     for path in make_report(args.log, args.out):
         print(path)
     return 0
