@@ -33,7 +33,7 @@ from protocol import (
     Sign,
     Source,
 )
-from protocol.words import C_BITS, C_MASK, S_MASK, action_bit, make_word, seen_mask, word_action
+from protocol.words import C_BITS, C_MASK, S_MASK, action_bit, make_word, seen_mask, sensor_vector, word_action
 
 from .knowledge import KnowledgeBase
 from .rng import XorShift32
@@ -44,6 +44,8 @@ Emit = Callable[[Message], None]
 
 #: No pending example.
 NONE = -1
+#: S when no sensor sees the line.
+LINE_LOST = sensor_vector((False, False, False, False))
 
 
 def _popcount(x: int) -> int:
@@ -64,6 +66,7 @@ class Learner:
         self.rng = XorShift32(config.seed)
         features = FEATURES.get(config.variant, Features())
         self.moves = features.moves
+        self.lost_moves = features.lost_moves
         self.closed = features.closed
         self.keep_goal = features.keep_goal
         self.strict = features.strict
@@ -203,7 +206,8 @@ class Learner:
         so learning can go on (documented in docs/djsm.md).
         """
         invalid = self.invalid_bits(s)
-        valid = [a for a in self.moves if not invalid & action_bit(a)] or list(self.moves)
+        moves = self.lost_moves if s == LINE_LOST and self.lost_moves else self.moves
+        valid = [a for a in moves if not invalid & action_bit(a)] or list(moves)
         return valid[self.rng.below(len(valid))]
 
     def target(self, s: int) -> bool:

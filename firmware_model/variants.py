@@ -16,6 +16,8 @@ from protocol import Action, Variant
 class Features:
     #: Moves an unknown state may draw from (the paper: all four).
     moves: tuple[int, ...] = (Action.F, Action.B, Action.L, Action.R)
+    #: Moves an unknown state may draw from when no sensor sees the line (None: ``moves``).
+    lost_moves: tuple[int, ...] | None = None
     #: JSM ban on counterexamples: no hypothesis of one sign may be embedded in an
     #: example of the other sign with the same action; a new example retracts those that are.
     ban: bool = False
@@ -30,6 +32,7 @@ class Features:
 
 
 FORWARD_MOVES = (Action.F, Action.L, Action.R)
+ALL_MOVES = (Action.F, Action.B, Action.L, Action.R)
 
 FEATURES: dict[int, Features] = {
     Variant.PAPER: Features(),
@@ -48,5 +51,9 @@ FEATURES: dict[int, Features] = {
     Variant.FORWARD_STRICT_BAN_GOAL: Features(moves=FORWARD_MOVES, strict=True, ban=True, keep_goal=True),
     Variant.FORWARD_CLOSED_STRICT_BAN_GOAL: Features(
         moves=FORWARD_MOVES, strict=True, ban=True, closed=True, keep_goal=True
+    ),
+    Variant.RETREAT: Features(moves=FORWARD_MOVES, lost_moves=ALL_MOVES),
+    Variant.RETREAT_CLOSED_BAN_GOAL: Features(
+        moves=FORWARD_MOVES, lost_moves=ALL_MOVES, ban=True, closed=True, keep_goal=True
     ),
 }

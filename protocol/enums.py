@@ -135,6 +135,8 @@ class Variant(IntEnum):
     FORWARD_STRICT_GOAL = 12
     FORWARD_STRICT_BAN_GOAL = 13
     FORWARD_CLOSED_STRICT_BAN_GOAL = 14
+    RETREAT = 15  # forward moves while the line is seen; B too when no sensor sees it
+    RETREAT_CLOSED_BAN_GOAL = 16
 
 
 class ConflictPolicy(IntEnum):
