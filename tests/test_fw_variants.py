@@ -1,0 +1,104 @@
+"""Each switch of the improved variants does what docs/djsm.md says, and paper none of it."""
+
+from __future__ import annotations
+
+from firmware_model.knowledge import KnowledgeBase
+from firmware_model.learner import Learner
+from firmware_model.variants import FEATURES
+from protocol import Action, Event, EventKind, FirmwareConfig, Home, Message, Mode, Sign, Source, Variant
+from protocol.words import make_word, sensor_vector
+
+DARK, LIGHT = 900, 100
+
+
+def adc(*sees: int) -> tuple[int, int, int, int]:
+    return tuple(DARK if s else LIGHT for s in sees)  # type: ignore[return-value]
+
+
+def make(variant: Variant, **kw: object) -> tuple[Learner, list[Message]]:
+    out: list[Message] = []
+    config = FirmwareConfig(variant=variant, boot_mode=Mode.LEARN_RL, **kw)  # type: ignore[arg-type]
+    kb = KnowledgeBase(config.capacity, ban=FEATURES[variant].ban)
+    return Learner(config, kb, out.append), out
+
+
+def test_paper_switches_nothing_on() -> None:
+    f = FEATURES[Variant.PAPER]
+    assert (f.ban, f.closed, f.keep_goal, f.strict, f.lost_moves) == (False, False, False, False, None)
+    assert set(f.moves) == {Action.F, Action.B, Action.L, Action.R}
+
+
+def test_forward_never_draws_backward() -> None:
+    for seed in range(1, 200):
+        learner, _ = make(Variant.FORWARD, seed=seed)
+        assert learner.draw(sensor_vector((False, True, False, False))) != Action.B
+
+
+def test_retreat_draws_backward_only_when_the_line_is_lost() -> None:
+    lost, seen = set(), set()
+    for seed in range(1, 200):
+        learner, _ = make(Variant.RETREAT, seed=seed)
+        lost.add(learner.draw(sensor_vector((False,) * 4)))
+        seen.add(learner.draw(sensor_vector((False, False, True, False))))
+    assert Action.B in lost and Action.B not in seen
+
+
+def test_ban_blocks_and_retracts_contradicted_hypotheses() -> None:
+    kb = KnowledgeBase((16, 16, 16, 16), ban=True)
+    retracted: list[int] = []
+    kb.on_retract = lambda sign, word: retracted.append(word)
+    a = make_word(sensor_vector((False, True, False, False)), Action.L)
+    b = make_word(sensor_vector((True, True, False, False)), Action.L)
+    kb.add_example(Sign.POS, a)
+    kb.add_example(Sign.POS, b)
+    h = a & b  # "sensor 2 sees, sensors 3 and 4 do not: L"
+    assert kb.hypotheses(Sign.POS).words() == [h]
+    kb.add_example(Sign.NEG, a)  # the same state and action, now seen to fail
+    assert retracted == [h] and len(kb.hypotheses(Sign.POS)) == 0
+    # And it is not formed again from a new positive example.
+    kb.add_example(Sign.POS, make_word(sensor_vector((False, True, False, True)), Action.L))
+    assert h not in kb.hypotheses(Sign.POS)
+
+
+def test_without_ban_nothing_is_retracted() -> None:
+    kb = KnowledgeBase((16, 16, 16, 16), ban=False)
+    a = make_word(sensor_vector((False, True, False, False)), Action.L)
+    kb.add_example(Sign.POS, a)
+    kb.add_example(Sign.POS, make_word(sensor_vector((True, True, False, False)), Action.L))
+    kb.add_example(Sign.NEG, a)
+    assert len(kb.hypotheses(Sign.POS)) == 1
+
+
+def test_closed_classifies_a_hypothesis_driven_action() -> None:
+    for variant, judged in ((Variant.PAPER, False), (Variant.CLOSED, True)):
+        learner, out = make(variant)
+        learner.kb.hypotheses(Sign.POS).append(make_word(0b10000000, Action.F))  # "sensor 1 does not see: F"
+        d = learner.on_sensors(0, adc(0, 0, 0, 0))
+        assert d.source == Source.HYPOTHESIS
+        learner.on_sensors(10, adc(0, 0, 0, 1))  # S changed, T = P2 false before and after: rule 1
+        rules = [m.rule for m in out if isinstance(m, Event) and m.kind == EventKind.EXAMPLE]
+        assert rules == ([1] if judged else [])
+
+
+def test_keep_goal_rewards_keeping_the_target_instead_of_going_home() -> None:
+    for variant, goes_home in ((Variant.PAPER, True), (Variant.GOAL, False)):
+        learner, out = make(variant, timeout_ms=300)
+        for t in range(0, 400, 10):
+            learner.on_sensors(t, adc(0, 1, 0, 0))  # T = P2 holds all along
+        homes = [m for m in out if isinstance(m, Home)]
+        assert bool(homes) == goes_home
+        ev = [m for m in out if isinstance(m, Event) and m.kind == EventKind.EXAMPLE]
+        assert ev and ev[0].sign == (Sign.NEG if goes_home else Sign.POS)
+
+
+def test_strict_makes_losing_the_target_negative() -> None:
+    for variant, sign in ((Variant.PAPER, Sign.POS), (Variant.STRICT, Sign.NEG)):
+        learner, out = make(variant)
+        learner.on_sensors(0, adc(0, 1, 0, 0))
+        learner.on_sensors(10, adc(0, 0, 0, 0))  # rule 3
+        ev = [m for m in out if isinstance(m, Event) and m.kind == EventKind.EXAMPLE][0]
+        assert (ev.rule, ev.sign) == (3, sign)
+
+
+def test_every_variant_has_features() -> None:
+    assert set(FEATURES) == set(Variant)
