@@ -46,8 +46,10 @@ from .transports import open_port
 
 #: Training stops after this much simulated time even when learning is not complete.
 DEFAULT_MAX_TRAIN_S = 300.0
+#: ... or after this many laps of progress: the paper's "a lap is enough", with margin.
+DEFAULT_MAX_TRAIN_LAPS = 2.0
 DEFAULT_TRACK = "oval"
-DEFAULT_VARIANT = "paper"
+DEFAULT_VARIANT = "forward_closed_ban_goal"
 RUN_MODES = ("rl", "teacher")
 
 TickCallback = Callable[[str, Session, Observation, Drive], None]
@@ -65,7 +67,7 @@ class RunSpec:
     conflict: str = "specific"
     max_train_s: float = DEFAULT_MAX_TRAIN_S
     #: Also stop training after this many laps of progress (None: no such cap).
-    max_train_laps: float | None = None
+    max_train_laps: float | None = DEFAULT_MAX_TRAIN_LAPS
     timeout_ms: int = FirmwareConfig.timeout_ms
 
     def firmware_config(self) -> FirmwareConfig:

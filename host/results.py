@@ -29,6 +29,10 @@ NEW_TARGETS = ("P3", "P2 OR P3", "P1 OR P2")
 #: Track files the project was never tuned on, shipped with the results.
 NEW_TRACKS = ("docs/results/tracks/hairpin.json", "docs/results/tracks/kidney.json")
 
+#: Each idea alone and the combinations worth showing (docs/djsm.md, Variants).
+ABLATION = ("paper", "forward", "ban", "closed", "goal", "strict", "forward_ban", "forward_closed_ban",
+            "forward_closed_ban_goal", "forward_strict_ban_goal", "retreat", "retreat_closed_ban_goal")
+
 Log = Callable[[str], None]
 
 
@@ -225,7 +229,7 @@ class Plan:
     baseline_seeds: int = 10
     teacher_seeds: int = 10
     recommended: str = DEFAULT_VARIANT
-    ablation: tuple[str, ...] = ()
+    ablation: tuple[str, ...] = ABLATION
     tracks: tuple[str, ...] = tuple(BUILTIN_TRACKS)
     new_tracks: tuple[str, ...] = NEW_TRACKS
     new_targets: tuple[str, ...] = NEW_TARGETS

@@ -10,7 +10,7 @@ from typing import Any
 from protocol import ConflictPolicy, Variant
 from sim import BUILTIN_TRACKS
 
-from ..experiment import DEFAULT_MAX_TRAIN_S, DEFAULT_TRACK, DEFAULT_VARIANT, RUN_MODES, RunSpec
+from ..experiment import DEFAULT_MAX_TRAIN_LAPS, DEFAULT_MAX_TRAIN_S, DEFAULT_TRACK, DEFAULT_VARIANT, RUN_MODES, RunSpec
 
 VARIANTS = [v.name.lower() for v in Variant]
 CONFLICTS = [c.name.lower() for c in ConflictPolicy]
@@ -26,14 +26,15 @@ def add_run_options(p: argparse.ArgumentParser, target_required: bool = False) -
     p.add_argument("--conflict", default="specific", choices=CONFLICTS, help="conflict policy of work mode")
     p.add_argument("--max-train-s", type=float, default=DEFAULT_MAX_TRAIN_S,
                    help="cap on simulated training time, s (default %(default)s)")
-    p.add_argument("--max-train-laps", type=float, default=None,
-                   help="also stop training after this many laps of progress (default: no such cap)")
+    p.add_argument("--max-train-laps", type=float, default=DEFAULT_MAX_TRAIN_LAPS,
+                   help="also stop training after this many laps of progress (default %(default)s; 0: no such cap)")
     p.add_argument("--json", metavar="FILE", help="write the result as JSON to FILE")
 
 
 def spec_from(args: argparse.Namespace, seed: int) -> RunSpec:
     return RunSpec(target=args.target, seed=seed, track=args.track, variant=args.variant, mode=args.mode,
-                   conflict=args.conflict, max_train_s=args.max_train_s, max_train_laps=args.max_train_laps)
+                   conflict=args.conflict, max_train_s=args.max_train_s,
+                   max_train_laps=args.max_train_laps or None)
 
 
 def write_json(path: str | None, data: Any) -> None:

@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..results import Plan, regenerate
+from ..results import ABLATION, Plan, regenerate
 from .bench import machine
 
 NAME = "results"
@@ -18,7 +18,7 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seeds", type=int, default=100, help="seeds per target and track for sections 1 and 2")
     p.add_argument("--ablation-seeds", type=int, default=30, help="seeds per variant and target of the ablation")
     p.add_argument("--baseline-seeds", type=int, default=10, help="seeds per budget of the Q-learning comparison")
-    p.add_argument("--ablation", default="", help="comma-separated variants for the ablation table")
+    p.add_argument("--ablation", default=",".join(ABLATION), help="comma-separated variants for the ablation table")
     p.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
 
 
