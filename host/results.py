@@ -87,11 +87,13 @@ def _identity(variant: str, target: str, seed: int, mode: str, track_name: str) 
     return (variant, target, seed, mode, track_name)
 
 
-def run_study(study: Study, store: RunStore, jobs: int, log: Log) -> list[dict[str, Any]]:
-    """The runs of ``study``, making those the store does not hold yet."""
+def run_study(study: Study, store: RunStore, jobs: int, log: Log, run: bool = True) -> list[dict[str, Any]]:
+    """The runs of ``study``, making those the store does not hold yet (unless ``run`` is off)."""
     specs = study.specs()
     todo = store.missing(specs)
-    if todo:
+    if todo and not run:
+        log(f"{study.name}: {len(todo)} of {len(specs)} runs missing; the page shows the others")
+    elif todo:
         log(f"{study.name}: {len(todo)} of {len(specs)} runs to do")
         names = {tr: RunSpec(track=tr).load_track().name for tr in study.tracks}
         by_identity = {_identity(s.variant, s.target, s.seed, s.mode, names[s.track]): s for s in todo}
@@ -248,21 +250,22 @@ class Plan:
         }
 
 
-def regenerate(out: Path, plan: Plan, jobs: int, log: Log, machine: dict[str, Any]) -> Path:
-    """Run what the store lacks, then write ``out/results.md`` and its figures."""
+def regenerate(out: Path, plan: Plan, jobs: int, log: Log, machine: dict[str, Any], run: bool = True) -> Path:
+    """Run what the store lacks (unless ``run`` is off), then write ``out/results.md``
+    and its figures from the stored runs."""
     out.mkdir(parents=True, exist_ok=True)
     fig_dir = out / "results"
     fig_dir.mkdir(exist_ok=True)
     store = RunStore(fig_dir / "runs.jsonl")
-    runs = {name: run_study(study, store, jobs, log) for name, study in plan.studies().items()}
-    baseline_text = _baseline_section(plan, jobs, log, fig_dir)
+    runs = {name: run_study(study, store, jobs, log, run) for name, study in plan.studies().items()}
+    baseline_text = _baseline_section(plan, jobs, log, fig_dir, run)
     page = _page(plan, runs, fig_dir, baseline_text, machine)
     path = out / "results.md"
     path.write_text(page)
     return path
 
 
-def _baseline_section(plan: Plan, jobs: int, log: Log, fig_dir: Path) -> str:
+def _baseline_section(plan: Plan, jobs: int, log: Log, fig_dir: Path, run: bool = True) -> str:
     from . import baseline
 
     rows = []
@@ -277,7 +280,10 @@ def _baseline_section(plan: Plan, jobs: int, log: Log, fig_dir: Path) -> str:
         tasks = baseline.make_tasks(target, plan.tracks[0], range(1, plan.baseline_seeds + 1), plan.budgets,
                                     plan.recommended)
         todo = [t for t in tasks if (t.method, t.target, t.track, t.seed, t.budget_s) not in done]
-        if todo:
+        if todo and not run:
+            log(f"baseline {target}: {len(todo)} runs missing")
+            tasks = [t for t in tasks if t not in todo]
+        elif todo:
             log(f"baseline {target}: {len(todo)} runs to do")
             for row in baseline.map_tasks(todo, jobs):
                 done[(row["method"], row["target"], row["track"], row["seed"], row["budget_s"])] = row

@@ -20,11 +20,13 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--baseline-seeds", type=int, default=10, help="seeds per budget of the Q-learning comparison")
     p.add_argument("--ablation", default=",".join(ABLATION), help="comma-separated variants for the ablation table")
     p.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    p.add_argument("--no-run", action="store_true", help="write the page from the stored runs only")
 
 
 def main(args: argparse.Namespace) -> int:
     plan = Plan(seeds=args.seeds, ablation_seeds=args.ablation_seeds, baseline_seeds=args.baseline_seeds,
                 ablation=tuple(v for v in args.ablation.split(",") if v))
-    path = regenerate(Path(args.out), plan, args.jobs, lambda t: print(t, file=sys.stderr, flush=True), machine())
+    path = regenerate(Path(args.out), plan, args.jobs, lambda t: print(t, file=sys.stderr, flush=True), machine(),
+                      run=not args.no_run)
     print(f"wrote {path}")
     return 0
