@@ -265,7 +265,7 @@ def summary_markdown(data: LogData, s: Series, images: list[Path]) -> str:
         if t is not None:
             verdict += (f" Training: {t['sim_seconds']:.1f} s of robot time, {t['laps']:.2f} laps, "
                         f"{t['examples_pos']} (+) / {t['examples_neg']} (-) examples, {t['homes']} homes"
-                        f"{'' if t['complete'] else ' (stopped at the time cap)'}.")
+                        f"{'' if t['complete'] else ' (stopped by the training budget, learning not complete)'}.")
         lines += [verdict, ""]
         positive = [parse_word(w) for w in result["positive"]]
         negative = [parse_word(w) for w in result["negative"]]

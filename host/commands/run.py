@@ -77,7 +77,7 @@ def main(args: argparse.Namespace) -> int:
         Console().print(
             f"training: {t['sim_seconds']:.1f} s simulated, {t['laps']:.2f} laps, "
             f"{t['examples_pos']} (+) / {t['examples_neg']} (-) examples, {t['homes']} homes"
-            f"{'' if t['complete'] else ' (stopped at the time cap)'}; "
+            f"{'' if t['complete'] else ' (stopped by the training budget, learning not complete)'}; "
             f"evaluation: {e['starts_passed']}/{len(e['starts'])} starts passed; "
             f"wall {result['timing']['wall_s']:.1f} s",
             highlight=False,
