@@ -43,10 +43,13 @@ class LoggedRun:
 
 
 def logged_run(tmp_path: Path, seed: int = 3, max_train_s: float = 25.0, mode: str = "rl",
-               subscribers: tuple[logmod.Subscriber, ...] = ()) -> LoggedRun:
-    """One in-process run on the small ring with a session log (shared by the log tests)."""
+               subscribers: tuple[logmod.Subscriber, ...] = (), variant: str = "paper") -> LoggedRun:
+    """One in-process run on the small ring with a session log (shared by the log tests).
+
+    The paper's variant by default: its training sends the robot home, which these
+    tests want to see in the log."""
     path = tmp_path / f"run-{seed}.jsonl"
-    spec = RunSpec(seed=seed, track=RING, max_train_s=max_train_s, mode=mode)
+    spec = RunSpec(seed=seed, track=RING, max_train_s=max_train_s, mode=mode, variant=variant)
     seen: dict[str, Any] = {}
     with SessionLog(path, "run") as log:
         for subscriber in subscribers:
