@@ -165,6 +165,22 @@ def group(runs: Iterable[dict[str, Any]], *keys: str) -> dict[tuple[str, ...], l
     return out
 
 
+def idea_effects(abl: dict[tuple[str, ...], list[dict[str, Any]]]) -> list[str]:
+    """One line per variant: its good rate against paper's, per target, in points."""
+    rate = {k: summarise(v)["good_rate"] * 100 for k, v in abl.items()}
+    lines = ["Against `paper` on the same seeds (good rate, percentage points):", ""]
+    for variant in dict.fromkeys(k[0] for k in abl):
+        if variant == "paper":
+            continue
+        parts = []
+        for (v, target), r in rate.items():
+            base = rate.get(("paper", target))
+            if v == variant and base is not None:
+                parts.append(f"`{target}` {r:.0f}% ({r - base:+.0f})")
+        lines.append(f"* `{variant}`: " + ", ".join(parts))
+    return lines
+
+
 def example_tables(runs: Sequence[dict[str, Any]], count: int = 3) -> str:
     """The first ``count`` runs' knowledge bases as the paper prints them."""
     parts = []
@@ -343,7 +359,7 @@ def _page(plan: Plan, runs: dict[str, list[dict[str, Any]]], fig_dir: Path, base
     if abl:
         lines += [f"### Each idea, alone and combined (track {plan.tracks[0]})", "",
                   table(summary_rows(abl), ("variant", "target") + SUMMARY_HEADER), "",
-                  f"![ablation]({rel}/ablation.png)", ""]
+                  f"![ablation]({rel}/ablation.png)", "", *idea_effects(abl), ""]
     lines += [
         "### On tracks and targets the project was never tuned on",
         "",
