@@ -228,11 +228,11 @@ def test_a_commit_cut_short_in_its_switch_write_leaves_the_previous_config(golde
 def test_a_knowledge_base_save_torn_halfway_keeps_the_copy_before(golden: bytes, flash_path: Path) -> None:
     flash_path.write_bytes(golden)
     c = RawClient(flash_path)
-    save(c, ((0x5A5,), (), (0x101,), ()))  # goes to copy A, generation 3
+    save(c, ((0x5A4,), (), (0x101,), ()))  # goes to copy A, generation 3
     c.close()
     full = flash_path.read_bytes()
     torn = bytearray(full)
-    half = kb_bytes(((0x5A5,), (), (0x101,), ())) // 2
+    half = kb_bytes(((0x5A4,), (), (0x101,), ())) // 2
     torn[KB_A + half : KB_A + mm.KB_SLOT_SIZE] = golden[KB_A + half : KB_A + mm.KB_SLOT_SIZE]
     b = boot_on(flash_path, bytes(torn))
     assert (b.kb, b.status) == (NEW_KB, FlashStatus.KB_BAD)
