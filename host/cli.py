@@ -6,10 +6,10 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from .commands import baseline, bench, config, evaluate, firmware, flash, kb, replay, report, results, run, sweep, view
+from .commands import baseline, bench, config, evaluate, firmware, flash, kb, replay, report, results, run, sweep, view, vport
 from .errors import HostError
 
-COMMANDS = (run, sweep, bench, firmware, config, flash, kb, replay, report, view, evaluate, baseline, results)
+COMMANDS = (run, sweep, bench, firmware, config, flash, kb, replay, report, view, evaluate, baseline, results, vport)
 
 
 def build_parser() -> argparse.ArgumentParser:
