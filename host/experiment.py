@@ -41,7 +41,7 @@ from . import flasher
 from .errors import LinkError, UsageError
 from .firmware_process import FirmwareProcess, InProcessFirmware
 from .link import Link
-from .session import Session
+from .session import KnowledgeBase, Session
 from .transports import open_port
 
 #: Training stops after this much simulated time even when learning is not complete.
@@ -139,7 +139,8 @@ def firmware_link(where: str, flash: str | None = None,
             with InProcessFirmware(flash_path, attach=attach) as link:
                 yield link
         else:
-            port = open_port(where)
+            # Short reads, so that a resend on a lossy line waits its own timeout, not the port's.
+            port = open_port(where, timeout=0.005)
             try:
                 link = Link(port)
                 if attach is not None:
@@ -247,6 +248,9 @@ def run_experiment(spec: RunSpec, where: str = "subprocess", flash: str | None =
         link.command(KbClear())
         world = LineWorld(track, world_config)
         session = Session(link, world, track)
+        # A firmware that reboots mid-run gets this config checked and this base back.
+        session.config_crc = hello.config_crc
+        session.follow_kb(KnowledgeBase())
         wall_train = time.perf_counter()
         training = train(session, spec, on_tick)
         wall_eval = time.perf_counter()
@@ -294,6 +298,9 @@ def run_experiment(spec: RunSpec, where: str = "subprocess", flash: str | None =
             "config_crc": f"0x{hello.config_crc:08X}",
             "fw_version": hello.fw_version,
             "flash_status": status.flash_status,
+            "rx_bad_frames": status.rx_bad_frames,  # damaged frames it dropped, since its last boot
+            "reboots": session.counters.reboots,
+            "reboot_log": [r.as_json() for r in session.reboots],
         },
         "timing": {
             "wall_s": round(wall_end - wall0, 3),
@@ -329,6 +336,7 @@ def evaluate_only(where: str = "subprocess", flash: str | None = None, track_nam
         world = LineWorld(track, world_config)
         world.reset(seed=seed)
         session = Session(link, world, track)
+        session.config_crc = hello.config_crc
         evaluation = evaluate(session, config, on_tick)
         session.set_mode(Mode.IDLE)
         kb = session.read_kb()
@@ -359,6 +367,9 @@ def evaluate_only(where: str = "subprocess", flash: str | None = None, track_nam
             "config_crc": f"0x{hello.config_crc:08X}",
             "fw_version": hello.fw_version,
             "flash_status": status.flash_status,
+            "rx_bad_frames": status.rx_bad_frames,  # damaged frames it dropped, since its last boot
+            "reboots": session.counters.reboots,
+            "reboot_log": [r.as_json() for r in session.reboots],
         },
         "timing": {
             "wall_s": round(wall_end - wall0, 3),

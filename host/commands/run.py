@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 from contextlib import ExitStack
+from typing import Any
 
 from rich.console import Console
 
@@ -51,6 +52,20 @@ def _chain(callbacks: list[TickCallback]) -> TickCallback:
     return each
 
 
+def faults_line(result: dict[str, Any]) -> str:
+    """What the link and the firmware survived, in one line; empty when nothing happened."""
+    link, fw = result["link"], result["firmware"]
+    parts = []
+    if link.get("retries"):
+        parts.append(f"{link['retries']} frames sent again, {link['dropped_frames']} damaged frames dropped, "
+                     f"{link.get('rx_lost', 0)} of the firmware's frames lost")
+    if fw.get("reboots"):
+        at = ", ".join(f"t_ms={r['t_ms']}" for r in fw.get("reboot_log", []))
+        parts.append(f"the firmware rebooted {fw['reboots']} time(s) ({at}); its mode and knowledge base "
+                     "were restored")
+    return "faults survived: " + "; ".join(parts) if parts else ""
+
+
 def main(args: argparse.Namespace) -> int:
     spec = spec_from(args, args.seed)
     spec.check()  # a bad target or track is reported before anything starts
@@ -82,5 +97,8 @@ def main(args: argparse.Namespace) -> int:
             f"wall {result['timing']['wall_s']:.1f} s",
             highlight=False,
         )
+        faults = faults_line(result)
+        if faults:
+            print(faults)  # one line, whatever the width: a log reader or a test greps for it
         write_json(args.json, result)
     return 0
