@@ -128,12 +128,15 @@ def test_at_115200_baud_the_100_hz_loop_keeps_up(tmp_path: Path) -> None:
             obs = session.world.reset(seed=1)
             before = link.stats.bytes_tx, link.stats.bytes_rx
             start = time.monotonic()
+            waits: list[float] = []
             for k in range(ticks):
                 # The robot's clock: one tick every 10 ms of wall time, as on the real part.
                 delay = start + k * period - time.monotonic()
                 if delay > 0:
                     time.sleep(delay)
+                t0 = time.monotonic()
                 drive = session.tick(obs)
+                waits.append(time.monotonic() - t0)
                 obs = session.world.step(drive.pwm_left, drive.pwm_right)
             sent, received = link.stats.bytes_tx - before[0], link.stats.bytes_rx - before[1]
         finally:
@@ -146,6 +149,15 @@ def test_at_115200_baud_the_100_hz_loop_keeps_up(tmp_path: Path) -> None:
     # The bytes of one tick, both ways, are what the docs say a tick costs (34), or a
     # little more when an EVENT, HOME or TELEMETRY came with it.
     assert 34 <= (sent + received) / ticks < 60
+    waits.sort()
+    late = sum(w > period for w in waits)
+    # Measured, not asserted (wall time): shown with pytest -s, quoted in the README.
+    print(f"\n100 Hz over 115200 baud: {ticks} ticks, {link.stats.retries} resent, {late} answered later than "
+          f"10 ms; tick (SENSORS to DRIVE) median {1000 * waits[ticks // 2]:.2f} ms, "
+          f"99th percentile {1000 * waits[ticks * 99 // 100]:.2f} ms, max {1000 * waits[-1]:.2f} ms; "
+          f"{(sent + received) / ticks:.1f} bytes a tick; line busy in the busiest second "
+          f"{100 * report['b_to_a']['peak_utilisation']:.1f} % host->firmware, "
+          f"{100 * report['a_to_b']['peak_utilisation']:.1f} % firmware->host")
 
 
 def test_a_host_whose_firmware_died_gives_up_in_one_sentence(tmp_path: Path) -> None:
