@@ -330,9 +330,15 @@ def _page(plan: Plan, runs: dict[str, list[dict[str, Any]]], fig_dir: Path, base
         f"each run is one line of `{rel}/runs.jsonl`). Machine: {machine.get('cores')} cores, "
         f"{machine.get('cpu')}, Python {machine.get('python')}.",
         "",
-        "A run trains from the track's home pose until a whole lap passes without an unknown state (or 300 s of",
-        "simulated time), then is judged by the design's evaluation: learning frozen, four starts on the line,",
-        "each must make two laps within three times the built-in teacher's time without leaving the line.",
+        "A run trains from the track's home pose until a whole lap passes without an unknown state, or two laps",
+        "of progress, or 300 s of simulated time, whichever comes first (the same budget for every variant),",
+        "then is judged by the design's evaluation: learning frozen, four starts on the line, each must make two",
+        "laps within three times the built-in teacher's time without leaving the line.",
+        "",
+        f"Seeds: {plan.seeds} per target and track in sections 1 and 2, {plan.ablation_seeds} per variant and",
+        f"target in the ablation and the generalisation check, {plan.baseline_seeds} per budget in section 3,",
+        f"{plan.teacher_seeds} per track in section 4 (`djsm results --seeds {plan.seeds} --ablation-seeds "
+        f"{plan.ablation_seeds} --baseline-seeds {plan.baseline_seeds}`).",
         "",
         "## 1. The paper's method, reproduced (variant `paper`)",
         "",
