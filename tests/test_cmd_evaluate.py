@@ -18,8 +18,11 @@ KB_KEYS = ("positive", "negative", "examples")
 
 
 def test_a_trained_robot_keeps_what_it_learned(flash_path: Path) -> None:
-    # Seed 5 learns a good rule set on the ring within 20 s of simulated training.
-    run = run_experiment(RunSpec(seed=5, track=RING, max_train_s=20), where="inprocess", flash=str(flash_path))
+    # Seed 5 of the paper's variant learns a rule set on the ring within 20 s that is good
+    # from any start: evaluating it again from flash draws anew in unknown states (the
+    # firmware's RNG restarts at boot), so a base that needs lucky draws would not do.
+    run = run_experiment(RunSpec(seed=5, track=RING, max_train_s=20, variant="paper"), where="inprocess",
+                         flash=str(flash_path))
     assert run["result"] == "good"
     with kb_tools.robot_link(flash=flash_path) as (link, _hello):
         saved = kb_tools.kb_to_json(kb_tools.read_kb(link))
