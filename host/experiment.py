@@ -29,6 +29,7 @@ from protocol import (
     Mode,
     Source,
     TargetExpressionError,
+    Telemetry,
     Variant,
     compile_target,
 )
@@ -231,6 +232,34 @@ def evaluate(session: Session, config: FirmwareConfig, on_tick: TickCallback | N
     }
 
 
+def kb_json(kb: KnowledgeBase) -> dict[str, Any]:
+    """The knowledge base as a run's JSON has it: hypotheses as ``positive``/``negative``."""
+    return {
+        "positive": [format_word(w) for w in kb.hypotheses_pos],
+        "negative": [format_word(w) for w in kb.hypotheses_neg],
+        "examples": {
+            "positive": [format_word(w) for w in kb.examples_pos],
+            "negative": [format_word(w) for w in kb.examples_neg],
+        },
+    }
+
+
+def firmware_json(hello: Hello, status: Telemetry, session: Session) -> dict[str, Any]:
+    """The ``firmware`` block of a run's JSON: its memory, config and what it went through."""
+    return {
+        "ram_used": hello.ram_used,
+        "ram_total": hello.ram_total,
+        "eeprom_used": hello.eeprom_used,
+        "eeprom_total": hello.eeprom_total,
+        "config_crc": f"0x{hello.config_crc:08X}",
+        "fw_version": hello.fw_version,
+        "flash_status": status.flash_status,
+        "rx_bad_frames": status.rx_bad_frames,  # damaged frames it dropped, since its last boot
+        "reboots": session.counters.reboots,
+        "reboot_log": [r.as_json() for r in session.reboots],
+    }
+
+
 def run_experiment(spec: RunSpec, where: str = "subprocess", flash: str | None = None,
                    on_tick: TickCallback | None = None, world_config: WorldConfig = WorldConfig(),
                    attach: Callable[[Link], None] | None = None) -> dict[str, Any]:
@@ -281,27 +310,11 @@ def run_experiment(spec: RunSpec, where: str = "subprocess", flash: str | None =
         "track": track.name,
         "mode": spec.mode,
         "conflict": spec.conflict,
-        "positive": [format_word(w) for w in kb.hypotheses_pos],
-        "negative": [format_word(w) for w in kb.hypotheses_neg],
-        "examples": {
-            "positive": [format_word(w) for w in kb.examples_pos],
-            "negative": [format_word(w) for w in kb.examples_neg],
-        },
+        **kb_json(kb),
         "training": training,
         "evaluation": evaluation,
         "link": link_stats,
-        "firmware": {
-            "ram_used": hello.ram_used,
-            "ram_total": hello.ram_total,
-            "eeprom_used": hello.eeprom_used,
-            "eeprom_total": hello.eeprom_total,
-            "config_crc": f"0x{hello.config_crc:08X}",
-            "fw_version": hello.fw_version,
-            "flash_status": status.flash_status,
-            "rx_bad_frames": status.rx_bad_frames,  # damaged frames it dropped, since its last boot
-            "reboots": session.counters.reboots,
-            "reboot_log": [r.as_json() for r in session.reboots],
-        },
+        "firmware": firmware_json(hello, status, session),
         "timing": {
             "wall_s": round(wall_end - wall0, 3),
             "train_wall_s": round(wall_eval - wall_train, 3),
@@ -351,26 +364,10 @@ def evaluate_only(where: str = "subprocess", flash: str | None = None, track_nam
         "variant": _enum_name(Variant, config.variant),
         "track": track.name,
         "conflict": _enum_name(ConflictPolicy, config.conflict),
-        "positive": [format_word(w) for w in kb.hypotheses_pos],
-        "negative": [format_word(w) for w in kb.hypotheses_neg],
-        "examples": {
-            "positive": [format_word(w) for w in kb.examples_pos],
-            "negative": [format_word(w) for w in kb.examples_neg],
-        },
+        **kb_json(kb),
         "evaluation": evaluation,
         "link": link_stats,
-        "firmware": {
-            "ram_used": hello.ram_used,
-            "ram_total": hello.ram_total,
-            "eeprom_used": hello.eeprom_used,
-            "eeprom_total": hello.eeprom_total,
-            "config_crc": f"0x{hello.config_crc:08X}",
-            "fw_version": hello.fw_version,
-            "flash_status": status.flash_status,
-            "rx_bad_frames": status.rx_bad_frames,  # damaged frames it dropped, since its last boot
-            "reboots": session.counters.reboots,
-            "reboot_log": [r.as_json() for r in session.reboots],
-        },
+        "firmware": firmware_json(hello, status, session),
         "timing": {
             "wall_s": round(wall_end - wall0, 3),
             "where": where if where in ("subprocess", "inprocess") else "port",

@@ -30,8 +30,6 @@ from protocol import (
     Hello,
     HelloReq,
     KbClear,
-    KbItems,
-    KbRead,
     KbSave,
     KbTable,
     KbWrite,
@@ -51,7 +49,7 @@ from .errors import LinkError, NackError, UsageError
 from .experiment import firmware_link
 from .kb_table import LABEL_WIDTH, format_kb
 from .link import Link
-from .session import KnowledgeBase
+from .session import KnowledgeBase, read_kb
 
 #: The file's keys for each table, in KbTable order.
 FILE_KEYS = (("examples", "positive"), ("examples", "negative"), ("positive",), ("negative",))
@@ -80,25 +78,6 @@ def tables(kb: KnowledgeBase) -> tuple[tuple[int, ...], ...]:
 
 
 # --- over the link ---------------------------------------------------------------------
-
-
-def read_table(link: Link, table: KbTable) -> tuple[int, ...]:
-    words: list[int] = []
-    while True:
-        index = len(words)
-        reply = link.request(
-            KbRead(table, index, MAX_KB_ITEMS),
-            lambda m: isinstance(m, KbItems) and m.table == table and m.index == index,
-            "KB_ITEMS",
-        )
-        assert isinstance(reply, KbItems)
-        words.extend(reply.words)
-        if len(words) >= reply.total or not reply.words:
-            return tuple(words)
-
-
-def read_kb(link: Link) -> KnowledgeBase:
-    return KnowledgeBase(*(read_table(link, t) for t in KbTable))
 
 
 def status(link: Link) -> Telemetry:

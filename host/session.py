@@ -99,6 +99,27 @@ class Reboot:
         return dataclasses.asdict(self)
 
 
+def read_table(link: Link, table: KbTable) -> tuple[int, ...]:
+    """One of the firmware's tables, paged with KB_READ until KB_ITEMS says it is all."""
+    words: list[int] = []
+    while True:
+        index = len(words)
+        reply = link.request(
+            KbRead(table, index, MAX_KB_ITEMS),
+            lambda m: isinstance(m, KbItems) and m.table == table and m.index == index,
+            "KB_ITEMS",
+        )
+        assert isinstance(reply, KbItems)
+        words.extend(reply.words)
+        if len(words) >= reply.total or not reply.words:
+            return tuple(words)
+
+
+def read_kb(link: Link) -> KnowledgeBase:
+    """The firmware's four tables."""
+    return KnowledgeBase(*(read_table(link, t) for t in KbTable))
+
+
 class Session:
     def __init__(self, link: Link, world: LineWorld, track: Track) -> None:
         self.link = link
@@ -225,21 +246,10 @@ class Session:
         return reply
 
     def read_table(self, table: KbTable) -> tuple[int, ...]:
-        words: list[int] = []
-        while True:
-            index = len(words)
-            reply = self.link.request(
-                KbRead(table, index, MAX_KB_ITEMS),
-                lambda m: isinstance(m, KbItems) and m.table == table and m.index == index,
-                "KB_ITEMS",
-            )
-            assert isinstance(reply, KbItems)
-            words.extend(reply.words)
-            if len(words) >= reply.total or not reply.words:
-                return tuple(words)
+        return read_table(self.link, table)
 
     def read_kb(self) -> KnowledgeBase:
-        return KnowledgeBase(*(self.read_table(t) for t in KbTable))
+        return read_kb(self.link)
 
     # --- the knowledge-base copy and reboots --------------------------------------------
 
