@@ -1,6 +1,8 @@
-"""The DJSM runtime of DESIGN section 4, variant ``paper``: decide, hold, classify.
+"""The DJSM runtime of DESIGN section 4: decide, hold, classify.
 
-Per SENSORS frame (one control tick):
+What follows is variant ``paper``; the other variants switch on the ideas of
+:mod:`firmware_model.variants` (docs/djsm.md, Variants).  Per SENSORS frame (one
+control tick):
 
 * a (+)hypothesis embedded in S gives the action (source HYPOTHESIS); several with
   different actions are settled by the config's conflict policy;
