@@ -156,25 +156,23 @@ class Board:
 
     # --- superloop ----------------------------------------------------------------
 
-    def poll(self, first: bytes = b"") -> int:
+    def poll(self) -> int:
         """Superloop passes until the port is drained; returns the number of frames handled."""
         handled = 0
         uart = self.uart
-        while uart.service_rx(first):
-            first = b""
+        while uart.service_rx():
             for frame in self.decoder.feed(uart.take_rx()):
                 self.dispatch(frame)
                 handled += 1
         uart.flush_tx()
         return handled
 
-    def run(self, should_stop: Callable[[], bool] = lambda: False) -> None:
-        """Serve the port until ``should_stop`` says so (the port's read timeout paces it)."""
+    def run(self, should_stop: Callable[[], bool] = lambda: False, idle_s: float = 0.05) -> None:
+        """Serve the port until ``should_stop`` says so, sleeping on it like WFI when idle."""
         port = self.uart.port
         while not should_stop():
-            first = port.read(1)
-            if first:
-                self.poll(first)
+            if port.wait(idle_s):
+                self.poll()
 
     def send(self, msg: Message) -> None:
         self.uart.queue(encode_message(msg, self.seq))

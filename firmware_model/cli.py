@@ -16,6 +16,7 @@ from . import memory_map as mm
 from .board import Board
 from .errors import FirmwareError
 from .flash import Flash
+from .serial_line import SerialLine
 
 
 def build_parser(prog: str = "python -m firmware_model") -> argparse.ArgumentParser:
@@ -53,7 +54,7 @@ def main(argv: Sequence[str] | None = None, prog: str = "python -m firmware_mode
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.append(True))
     try:
-        board = Board(port, args.flash)
+        board = Board(SerialLine(port), args.flash)
         board.run(lambda: bool(stop))
     except FirmwareError as exc:
         print(f"error: {exc}", file=sys.stderr)

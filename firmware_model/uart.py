@@ -1,9 +1,9 @@
 """The UART driver: fixed receive and transmit rings over a pyserial-like port.
 
 ``service_rx`` plays the receive interrupt: it moves what the port has into the RX
-ring, as much as the ring has room for.  The superloop drains the ring between two
-calls, which is the model of a main loop that keeps up with the line rate; bytes
-handed in beyond the room (``first``) are counted as an overrun.
+ring, as much as the ring has room for; the rest waits on the line.  The superloop
+drains the ring between two calls, which is the model of a main loop that keeps up
+with the line rate, so ``rx_overflow`` (a real UART's overrun) stays 0 in the model.
 Frames to send go whole into the TX ring; when it has no room the driver first waits
 for the ring to drain (as firmware blocks on a busy UART), so a frame is lost only
 if it is larger than the ring.  ``flush_tx`` hands the ring to the port at the end
@@ -18,12 +18,11 @@ from . import memory_map as mm
 
 
 class Port(Protocol):
-    """The subset of pyserial's ``Serial`` the firmware uses."""
+    """What the UART driver needs of the line (see :mod:`firmware_model.serial_line`)."""
 
-    @property
-    def in_waiting(self) -> int: ...
+    def read_some(self, max_bytes: int) -> bytes: ...
 
-    def read(self, size: int = 1) -> bytes: ...
+    def wait(self, timeout: float) -> bool: ...
 
     def write(self, data: bytes) -> int | None: ...
 
@@ -40,18 +39,12 @@ class Uart:
         self.bytes_rx = 0
         self.bytes_tx = 0
 
-    def service_rx(self, first: bytes = b"") -> int:
-        """Pull pending bytes (after ``first``, read by a blocking wait); return the count."""
-        room = mm.UART_RX_RING - self._rx_len - len(first)
-        waiting = min(self.port.in_waiting, max(room, 0))
-        data = first + self.port.read(waiting) if waiting else first
+    def service_rx(self) -> int:
+        """Pull pending bytes into the ring, as many as it has room for; return the count."""
+        data = self.port.read_some(mm.UART_RX_RING - self._rx_len)
         if not data:
             return 0
         self.bytes_rx += len(data)
-        room = mm.UART_RX_RING - self._rx_len
-        if len(data) > room:
-            self.rx_overflow += len(data) - room
-            data = data[:room]
         self._rx[self._rx_len : self._rx_len + len(data)] = data
         self._rx_len += len(data)
         return len(data)

@@ -94,9 +94,9 @@ def firmware_tick_times(ticks: int, seed: int = 4) -> list[float]:
         host_end = link.port
         raw_poll = board.poll
 
-        def timed_poll(first: bytes = b"") -> int:
+        def timed_poll() -> int:
             t0 = time.perf_counter()
-            n = raw_poll(first)
+            n = raw_poll()
             if n:
                 times.append(time.perf_counter() - t0)
             return n

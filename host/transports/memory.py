@@ -26,6 +26,13 @@ class MemoryEnd:
         del self._inbox[:size]
         return data
 
+    def read_some(self, max_bytes: int) -> bytes:
+        """At most ``max_bytes`` of what has arrived (the firmware's UART reads so)."""
+        return self.read(max_bytes)
+
+    def wait(self, timeout: float) -> bool:
+        return bool(self._inbox)
+
     def read_available(self, wait: bool) -> bytes:
         """Everything that has arrived; never waits (the peer is pumped, not awaited)."""
         data = bytes(self._inbox)
