@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import select
+import time
 import termios
 import tty
 
@@ -18,12 +19,18 @@ from ..errors import LinkError
 
 #: More than any burst the firmware sends between two reads.
 READ_CHUNK = 4096
+#: How long a waiting read polls before it sleeps in select.  In lockstep the reply
+#: comes within a fraction of a millisecond, and a thread woken from select pays the
+#: pty's wake-up latency on every tick; polling that briefly first is the usual
+#: low-latency trade (a little CPU while waiting for a fast reply).
+SPIN_S = 0.0005
 
 
 class PtyPort:
     """The master side of a pty, with the pyserial calls the host uses."""
 
-    def __init__(self) -> None:
+    def __init__(self, spin_s: float = SPIN_S) -> None:
+        self.spin_s = spin_s
         self._master, self._slave = os.openpty()
         tty.setraw(self._slave, termios.TCSANOW)
         os.set_blocking(self._master, False)
@@ -34,6 +41,10 @@ class PtyPort:
         """What has arrived; with ``wait``, up to ``timeout`` for the first byte."""
         if self._master < 0:
             raise LinkError("pty is closed")
+        if wait and self.spin_s > 0:
+            data = self._poll_briefly()
+            if data:
+                return data
         if wait:
             r, _, _ = select.select([self._master], [], [], self.timeout)
             if not r:
@@ -44,6 +55,19 @@ class PtyPort:
             return b""
         except OSError as exc:
             raise LinkError(f"pty read failed: {exc.strerror}") from exc
+
+    def _poll_briefly(self) -> bytes:
+        end = time.perf_counter() + self.spin_s
+        while time.perf_counter() < end:
+            try:
+                data = os.read(self._master, READ_CHUNK)
+            except (BlockingIOError, InterruptedError):
+                continue
+            except OSError as exc:
+                raise LinkError(f"pty read failed: {exc.strerror}") from exc
+            if data:
+                return data
+        return b""
 
     def write(self, data: bytes) -> int:
         view = memoryview(data)
