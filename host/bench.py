@@ -38,6 +38,7 @@ from .errors import NackError
 from .experiment import RunSpec, run_experiment
 from .firmware_process import FirmwareProcess, InProcessFirmware
 from .link import Link
+from .log import SessionLog
 from .session import Session
 from .sweep import map_runs, seed_specs
 from .transports.memory import memory_pair
@@ -194,6 +195,14 @@ def run_bench(quick: bool = False, log: Callable[[str], None] = print, track: st
         rate, nbytes = _lockstep_ticks_per_s(fw.link, ticks, repeats)
         fw.__exit__()
         results["ticks_per_s_inprocess"] = round(rate, 1)
+        log("lockstep in process with a session log ...")
+        session_log = SessionLog(Path(tmp) / "bench.jsonl", "bench")
+        fw = InProcessFirmware(Path(tmp) / "log.flash", attach=session_log.attach)
+        logged_rate, _ = _lockstep_ticks_per_s(fw.link, ticks, repeats)
+        fw.__exit__()
+        session_log.close()
+        results["ticks_per_s_inprocess_logged"] = round(logged_rate, 1)
+        results["log_bytes_per_tick"] = round((Path(tmp) / "bench.jsonl").stat().st_size / (ticks * repeats), 1)
     results["bytes_per_tick"] = round(nbytes / ticks, 2)
     log("firmware tick ...")
     times = firmware_tick_times(ticks * 2)
@@ -230,6 +239,8 @@ def format_bench(r: dict[str, Any]) -> str:
     rows = [
         ("lockstep ticks/s over a pty (firmware process)", r["ticks_per_s_pty"]),
         ("lockstep ticks/s in process (same bytes)", r["ticks_per_s_inprocess"]),
+        ("lockstep ticks/s in process, session log attached", r["ticks_per_s_inprocess_logged"]),
+        ("session log, bytes per control tick", r["log_bytes_per_tick"]),
         ("firmware tick p50 / p99 / max, us", f"{r['firmware_tick_p50_us']} / {r['firmware_tick_p99_us']} / {r['firmware_tick_max_us']}"),
         ("simulator step (physics + sensors), us", r["sim_step_us"]),
         ("encode / decode SENSORS, us", f"{r['encode_sensors_us']} / {r['decode_sensors_us']}"),

@@ -11,10 +11,9 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from ..baseline import DEFAULT_BUDGETS, format_table, make_tasks, map_tasks, parse_budgets, summarise
-from ..errors import UsageError
 from ..experiment import DEFAULT_TRACK, DEFAULT_VARIANT, RunSpec
 from ..qlearning import QParams
-from .common import VARIANTS, write_json
+from .common import VARIANTS, require_at_least_one, write_json
 
 NAME = "baseline"
 HELP = "DJSM against tabular Q-learning (Gymnasium env) at equal budgets of simulated training time"
@@ -34,10 +33,7 @@ def register(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    if args.seeds < 1:
-        raise UsageError(f"--seeds {args.seeds}: give at least 1")
-    if args.jobs < 1:
-        raise UsageError(f"--jobs {args.jobs}: give at least 1")
+    require_at_least_one(seeds=args.seeds, jobs=args.jobs)
     budgets = parse_budgets(args.budgets)
     # Checks the target, track and variant once, before any worker starts.
     RunSpec(target=args.target, track=args.track, variant=args.variant, max_train_s=max(budgets)).check()

@@ -10,6 +10,7 @@ from typing import Any
 from protocol import ConflictPolicy, Variant
 from sim import BUILTIN_TRACKS
 
+from ..errors import UsageError
 from ..experiment import DEFAULT_MAX_TRAIN_LAPS, DEFAULT_MAX_TRAIN_S, DEFAULT_TRACK, DEFAULT_VARIANT, RUN_MODES, RunSpec
 
 VARIANTS = [v.name.lower() for v in Variant]
@@ -35,6 +36,13 @@ def spec_from(args: argparse.Namespace, seed: int) -> RunSpec:
     return RunSpec(target=args.target, seed=seed, track=args.track, variant=args.variant, mode=args.mode,
                    conflict=args.conflict, max_train_s=args.max_train_s,
                    max_train_laps=args.max_train_laps or None)
+
+
+def require_at_least_one(**counts: int) -> None:
+    """UsageError for a count option below 1, named as on the command line."""
+    for name, value in counts.items():
+        if value < 1:
+            raise UsageError(f"--{name} {value}: give at least 1")
 
 
 def write_json(path: str | None, data: Any) -> None:

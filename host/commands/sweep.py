@@ -9,9 +9,8 @@ from typing import Any
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from ..errors import HostError
 from ..sweep import map_runs, seed_specs, summarise, summary_figure
-from .common import add_run_options, spec_from, write_json
+from .common import add_run_options, require_at_least_one, spec_from, write_json
 
 NAME = "sweep"
 HELP = "N independent runs with seeds 1..N"
@@ -26,10 +25,7 @@ def register(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    if args.seeds < 1:
-        raise HostError(f"--seeds {args.seeds}: give at least 1")
-    if args.jobs < 1:
-        raise HostError(f"--jobs {args.jobs}: give at least 1")
+    require_at_least_one(seeds=args.seeds, jobs=args.jobs)
     base = spec_from(args, 1)
     base.check()
     specs = seed_specs(base, range(1, args.seeds + 1))
