@@ -4,6 +4,11 @@ Where the port has a file descriptor (a tty, a pty) a read is one ``os.read`` an
 wait one ``select``: the receive interrupt of a real part costs nothing, and in the
 model every system call of the control tick counts.  Ports without one (``loop://``,
 ``socket://``) go through pyserial's own calls.
+
+A wait first polls the descriptor for up to ``SPIN_S`` before it sleeps in ``select``:
+in lockstep the next frame comes a fraction of a millisecond after the last reply, and
+a process woken from ``select`` pays the scheduler's wake-up latency on every tick.  A
+real superloop polls its RX flag the same way; the host's pty port does likewise.
 """
 
 from __future__ import annotations
@@ -13,10 +18,14 @@ import select
 import time
 from typing import Any
 
+#: How long a wait polls before it sleeps (seconds).
+SPIN_S = 0.0005
+
 
 class SerialLine:
-    def __init__(self, port: Any) -> None:
+    def __init__(self, port: Any, spin_s: float = SPIN_S) -> None:
         self.port = port
+        self.spin_s = spin_s
         try:
             self._fd: int | None = port.fileno()
         except (AttributeError, OSError, ValueError):
@@ -38,7 +47,13 @@ class SerialLine:
     def wait(self, timeout: float) -> bool:
         """Block until a byte has arrived or ``timeout`` seconds passed."""
         if self._fd is not None:
-            readable, _, _ = select.select([self._fd], [], [], timeout)
+            fds = [self._fd]
+            if self.spin_s > 0:
+                end = time.perf_counter() + min(self.spin_s, timeout)
+                while time.perf_counter() < end:
+                    if select.select(fds, [], [], 0)[0]:
+                        return True
+            readable, _, _ = select.select(fds, [], [], timeout)
             return bool(readable)
         deadline = time.monotonic() + timeout
         while not self.port.in_waiting:
