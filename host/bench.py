@@ -182,7 +182,7 @@ def run_bench(quick: bool = False, log: Callable[[str], None] = print, track: st
     """Every figure; ``quick`` shortens each measurement (for tests of the command),
     ``track`` replaces the default track of the timed runs."""
     ticks = 500 if quick else 3000
-    repeats = 1 if quick else 3
+    repeats = 1 if quick else 5
     results: dict[str, Any] = {}
     with tempfile.TemporaryDirectory() as tmp:
         log("lockstep over a pty (firmware in its own process) ...")
