@@ -20,7 +20,7 @@ test: $(STAMP)
 	$(PY) -m pytest -q
 
 bench: $(STAMP)
-	$(VENV)/bin/djsm bench --json docs/bench.json
+	$(VENV)/bin/djsm bench --json docs/bench.json --readme README.md
 
 clean:
 	rm -rf $(VENV) build *.egg-info

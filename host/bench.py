@@ -256,3 +256,58 @@ def format_bench(r: dict[str, Any]) -> str:
     for row in r["closure_cost"]:
         lines.append(f"  n={row['examples']:<3} hypotheses={row['hypotheses']:<4} {row['us']} us")
     return "\n".join(lines)
+
+
+@dataclasses.dataclass(frozen=True)
+class Target:
+    """One speed goal of the project: ``key`` of the JSON must be at least / below ``bound``."""
+
+    what: str
+    key: str
+    bound: float
+    at_least: bool
+    unit: str = ""
+
+    def met(self, r: dict[str, Any]) -> bool:
+        value = float(r[self.key])
+        return value >= self.bound if self.at_least else value < self.bound
+
+
+#: The goals the figures are held against (100 sweep runs in under 3 minutes is 33.4 runs/min).
+TARGETS = (
+    Target("lockstep ticks/s over a pty", "ticks_per_s_pty", 5000, True),
+    Target("firmware tick p99", "firmware_tick_p99_us", 1000, False, " us"),
+    Target("one default djsm run", "run_wall_s", 5, False, " s"),
+    Target("djsm sweep --jobs 2, runs/min", "sweep_runs_per_min", 100 / 3, True),
+    Target("link utilisation at 115200 baud, 100 Hz", "link_utilisation_115200", 0.35, False),
+)
+
+
+def _shown(target: Target, value: float) -> str:
+    if target.key == "link_utilisation_115200":
+        return f"{value * 100:.1f} %"
+    return f"{value:,.1f}{target.unit}"
+
+
+def readme_speed(r: dict[str, Any]) -> str:
+    """The README's speed block: the machine, the table of ``format_bench`` and the goals."""
+    m = r.get("machine", {})
+    lines = [
+        f"Measured with `djsm bench --json docs/bench.json --readme README.md` on {m.get('cores')} cores of "
+        f"{m.get('cpu')}, Python {m.get('python')}, {m.get('system')}; the table is the command's output:",
+        "",
+        "```",
+        format_bench(r),
+        "```",
+        "",
+        "| goal | bound | measured | met |",
+        "|---|---|---|---|",
+    ]
+    for t in TARGETS:
+        bound = ("at least " if t.at_least else "under ") + _shown(t, t.bound)
+        lines.append(f"| {t.what} | {bound} | {_shown(t, float(r[t.key]))} | {'yes' if t.met(r) else '**no**'} |")
+    slower = 1 - r["ticks_per_s_inprocess_logged"] / r["ticks_per_s_inprocess"]
+    lines += ["", f"Over the pty the lockstep loop runs {r['ticks_per_s_pty'] / CONTROL_HZ:.0f} times faster than the "
+              f"robot's real {CONTROL_HZ} Hz. A session log attached slows the in-process loop by {slower * 100:.0f}% and takes "
+              f"{r['log_bytes_per_tick']:.0f} bytes per control tick."]
+    return "\n".join(lines)

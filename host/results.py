@@ -19,6 +19,7 @@ from typing import Any
 from protocol.words import parse_word
 from sim import BUILTIN_TRACKS
 
+from .doc_blocks import update_file
 from .experiment import DEFAULT_VARIANT, RunSpec
 from .kb_table import format_kb
 from .sweep import map_runs
@@ -266,9 +267,47 @@ class Plan:
         }
 
 
-def regenerate(out: Path, plan: Plan, jobs: int, log: Log, machine: dict[str, Any], run: bool = True) -> Path:
+def readme_learning(plan: Plan, runs: dict[str, list[dict[str, Any]]]) -> str:
+    """The README's learning block: good runs of ``paper`` and the recommended variant
+    per target and track, and the paper's observations in numbers."""
+    repro = group(runs["reproduction"], "target", "track")
+    rec = group(runs["recommended"], "target", "track")
+
+    def cell(rows: list[dict[str, Any]]) -> str:
+        s = summarise(rows)
+        return f"{s['good']}/{s['runs']} ({_pct(s['good'], s['runs'])})"
+
+    tracks = [RunSpec(track=tr).load_track().name for tr in plan.tracks]
+    rows = [(t, tr, cell(repro.get((t, tr), [])), cell(rec.get((t, tr), [])))
+            for t in PAPER_TARGETS for tr in tracks]
+    soft = [r for r in runs["reproduction"] if r["target"] == PAPER_TARGETS[-1]]
+    hard = [r for r in runs["reproduction"] if r["target"] == PAPER_TARGETS[0] and r["track"] == tracks[0]]
+    gen = [summarise(v) for (t, tr), v in group(runs["generalisation"], "target", "track").items()
+           if not (t in PAPER_TARGETS and tr in tracks)]
+    lines = [
+        f"From `djsm results --seeds {plan.seeds} --ablation-seeds {plan.ablation_seeds} --baseline-seeds "
+        f"{plan.baseline_seeds} --readme README.md` (the whole page, its figures and every run are in "
+        "[docs/results.md](docs/results.md)); good runs per target and track, every variant with the same "
+        "training budget (a lap without an unknown state, two laps, or 300 s):",
+        "",
+        table(rows, ("target", "track", "`paper`", f"`{plan.recommended}` (default)")),
+        "",
+        f"* `paper` with the soft target `{PAPER_TARGETS[-1]}` formed no (−)hypothesis in "
+        f"{sum(not r['negative'] for r in soft)} of {len(soft)} runs.",
+        f"* `paper` with `{PAPER_TARGETS[0]}` on the {tracks[0]} completed training (a lap without an unknown "
+        f"state) within two laps in {summarise(hard)['within_two_laps']} of {len(hard)} runs.",
+    ]
+    if gen:
+        rates = [g["good_rate"] * 100 for g in gen]
+        lines.append(f"* On the tracks and targets the project was never tuned on, `{plan.recommended}` is good in "
+                     f"{min(rates):.0f}% to {max(rates):.0f}% of runs ({len(gen)} target and track pairs).")
+    return "\n".join(lines)
+
+
+def regenerate(out: Path, plan: Plan, jobs: int, log: Log, machine: dict[str, Any], run: bool = True,
+               readme: Path | None = None) -> Path:
     """Run what the store lacks (unless ``run`` is off), then write ``out/results.md``
-    and its figures from the stored runs."""
+    and its figures from the stored runs, and the learning block of ``readme``."""
     out.mkdir(parents=True, exist_ok=True)
     fig_dir = out / "results"
     fig_dir.mkdir(exist_ok=True)
@@ -278,6 +317,8 @@ def regenerate(out: Path, plan: Plan, jobs: int, log: Log, machine: dict[str, An
     page = _page(plan, runs, fig_dir, baseline_text, machine)
     path = out / "results.md"
     path.write_text(page)
+    if readme is not None:
+        update_file(readme, "learning", readme_learning(plan, runs))
     return path
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from host.doc_blocks import read_block
 from host.results import Plan, RunStore, regenerate, spec_key
 
 RING = str(Path(__file__).parent / "data" / "ring.json")
@@ -14,7 +15,9 @@ def test_regenerate_writes_the_page_from_runs_and_resumes(tmp_path: Path) -> Non
     plan = Plan(seeds=1, ablation_seeds=1, baseline_seeds=1, teacher_seeds=1, tracks=(RING,),
                 new_tracks=(), new_targets=("P3",), ablation=("paper", "forward"), budgets=(10.0,))
     logged: list[str] = []
-    page = regenerate(tmp_path, plan, 2, logged.append, {"cores": 2, "cpu": "test", "python": "3"})
+    readme = tmp_path / "README.md"
+    readme.write_text("intro\n<!-- djsm:learning -->\n<!-- /djsm:learning -->\nrest\n")
+    page = regenerate(tmp_path, plan, 2, logged.append, {"cores": 2, "cpu": "test", "python": "3"}, readme=readme)
     text = page.read_text()
     store = RunStore(tmp_path / "results" / "runs.jsonl")
     runs = list(store.runs.values())
@@ -23,6 +26,10 @@ def test_regenerate_writes_the_page_from_runs_and_resumes(tmp_path: Path) -> Non
     for r in runs:
         assert f"{r['result']}" in text
     assert "## 1. The paper's method" in text and "11223344 FBLR" in text
+    block = read_block(readme.read_text(), "learning")
+    paper_good = sum(r["result"] == "good" for r in runs if r["variant"] == "paper" and r["target"] == "P2"
+                     and r["mode"] == "rl")
+    assert f"| P2 | ring | {paper_good}/1 " in block and readme.read_text().endswith("rest\n")
     for png in ("good_rate.png", "training.png", "ablation.png"):
         data = (tmp_path / "results" / png).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 1000

@@ -9,8 +9,10 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ..bench import format_bench, run_bench
-from .common import write_json
+from ..bench import format_bench, readme_speed, run_bench
+from ..doc_blocks import update_file
+from ..errors import UsageError
+from .common import read_json, write_json
 
 NAME = "bench"
 HELP = "measure the speed figures of the project"
@@ -20,6 +22,10 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", metavar="FILE", help="write the figures as JSON to FILE")
     p.add_argument("--quick", action="store_true", help="short measurements (a smoke test, not figures)")
     p.add_argument("--track", help="track of the timed runs (default: the default track)")
+    p.add_argument("--readme", metavar="FILE",
+                   help="also rewrite the block '<!-- djsm:speed -->' of this Markdown file with the figures")
+    p.add_argument("--from-json", metavar="FILE",
+                   help="measure nothing: take the figures of an earlier --json (to rewrite --readme)")
 
 
 def machine() -> dict[str, Any]:
@@ -36,8 +42,19 @@ def machine() -> dict[str, Any]:
 
 
 def main(args: argparse.Namespace) -> int:
-    results = run_bench(quick=args.quick, log=lambda text: print(text, file=sys.stderr, flush=True), track=args.track)
-    results["machine"] = machine()
-    print(format_bench(results))
+    if args.from_json:
+        results = read_json(args.from_json)
+    else:
+        results = run_bench(quick=args.quick, log=lambda text: print(text, file=sys.stderr, flush=True),
+                            track=args.track)
+        results["machine"] = machine()
+    try:
+        table = format_bench(results)
+        block = readme_speed(results) if args.readme else ""
+    except (KeyError, TypeError) as exc:
+        raise UsageError(f"{args.from_json} is not the JSON of djsm bench (missing or bad figure {exc})") from exc
+    print(table)
     write_json(args.json, results)
+    if args.readme:
+        update_file(args.readme, "speed", block)
     return 0

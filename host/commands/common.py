@@ -48,3 +48,13 @@ def require_at_least_one(**counts: int) -> None:
 def write_json(path: str | None, data: Any) -> None:
     if path:
         Path(path).write_text(json.dumps(data, indent=2) + "\n")
+
+
+def read_json(path: str) -> Any:
+    """A JSON file written by an earlier command (UsageError naming what is wrong)."""
+    try:
+        return json.loads(Path(path).read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise UsageError(f"cannot read {path}: {exc.strerror}") from exc
+    except ValueError as exc:
+        raise UsageError(f"{path} is not JSON: {exc}") from exc

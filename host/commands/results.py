@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..doc_blocks import read_block, read_text
 from ..results import ABLATION, Plan, regenerate
 from .bench import machine
 
@@ -21,12 +22,17 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ablation", default=",".join(ABLATION), help="comma-separated variants for the ablation table")
     p.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
     p.add_argument("--no-run", action="store_true", help="write the page from the stored runs only")
+    p.add_argument("--readme", metavar="FILE",
+                   help="also rewrite the block '<!-- djsm:learning -->' of this Markdown file")
 
 
 def main(args: argparse.Namespace) -> int:
     plan = Plan(seeds=args.seeds, ablation_seeds=args.ablation_seeds, baseline_seeds=args.baseline_seeds,
                 ablation=tuple(v for v in args.ablation.split(",") if v))
+    if args.readme:
+        # A README without the block fails now, not after the sweeps.
+        read_block(read_text(args.readme), "learning", args.readme)
     path = regenerate(Path(args.out), plan, args.jobs, lambda t: print(t, file=sys.stderr, flush=True), machine(),
-                      run=not args.no_run)
+                      run=not args.no_run, readme=Path(args.readme) if args.readme else None)
     print(f"wrote {path}")
     return 0
