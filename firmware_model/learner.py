@@ -72,6 +72,8 @@ class Learner:
         self.closed = features.closed
         self.keep_goal = features.keep_goal
         self.strict = features.strict
+        self.analogy = features.analogy
+        self.patient = features.patient
         self.mode = int(config.boot_mode)
         self.unknown_states = 0
         self.homes = 0
@@ -116,7 +118,14 @@ class Learner:
         if self.hold_s != NONE:
             random_hold = self.hold_source == Source.RANDOM
             judged = learning and (random_hold or self.closed)
-            if s != self.hold_s:
+            if s != self.hold_s and self._on_the_way(s, random_hold):
+                if t_ms - self.hold_t0 < self.timeout_ms:
+                    return self._drive(t_ms, self.hold_action, Source.RANDOM)
+                # The timeout ran out on the way to the target: rule 5 (work mode: draw again).
+                if judged:
+                    return self._rule5(t_ms)
+                self._clear_hold()
+            elif s != self.hold_s:
                 if judged:
                     self._classify(self.hold_s, self.hold_action, s, t_ms)
                 self._clear_hold()
@@ -138,11 +147,23 @@ class Learner:
                 self.hold_s, self.hold_action, self.hold_t0 = s, action, t_ms
                 self.hold_source = Source.HYPOTHESIS
             return self._drive(t_ms, action, Source.HYPOTHESIS)
+        if self.analogy == "always" or (self.analogy and mode == Mode.WORK):
+            action = self.nearest(s)
+            if action:
+                if self.closed and learning:
+                    self.hold_s, self.hold_action, self.hold_t0 = s, action, t_ms
+                    self.hold_source = Source.HYPOTHESIS
+                return self._drive(t_ms, action, Source.HYPOTHESIS)
         self.unknown_states += 1
         action = self.draw(s)
         self.hold_s, self.hold_action, self.hold_t0 = s, action, t_ms
         self.hold_source = Source.RANDOM
         return self._drive(t_ms, action, Source.RANDOM)
+
+    def _on_the_way(self, s: int, random_hold: bool) -> bool:
+        """Variant ``patient``: a draw that left one off-target state for another is
+        still on its way to the target and is not judged yet."""
+        return self.patient and random_hold and not self.target(s) and not self.target(self.hold_s)
 
     def on_teach(self, t_ms: int, adc: Sequence[int], action: int) -> Drive:
         """Teacher mode: the teacher's action is a (+)example and is driven."""
@@ -191,6 +212,22 @@ class Learner:
         if policy == ConflictPolicy.RANDOM and embedded:
             return embedded[self.rng.below(len(embedded))]
         return word_action(best_word) if best_word else 0
+
+    def nearest(self, s: int) -> int:
+        """The action of the (+)hypothesis with the fewest sensor literals that S
+        contradicts (ties to the oldest), skipping actions S makes invalid; 0 if none."""
+        invalid = self.invalid_bits(s)
+        best_action = 0
+        best_distance = 99
+        for h in self.kb.hypotheses(Sign.POS):
+            action = word_action(h)
+            if invalid & action_bit(action):
+                continue
+            hs = (h >> C_BITS) & S_MASK
+            distance = _popcount(hs & ~s & S_MASK)
+            if distance < best_distance:
+                best_distance, best_action = distance, action
+        return best_action
 
     def invalid_bits(self, s: int) -> int:
         """C bits of the embedded (-)hypotheses: actions that led nowhere before."""

@@ -29,6 +29,14 @@ class Features:
     #: Rule 3 negative: an action that loses the target (T(S)=1, T(S')=0) is not good,
     #: so actions that keep T are learned where the paper keeps the first one tried.
     strict: bool = False
+    #: An unknown state takes the action of the nearest (+)hypothesis (fewest sensor
+    #: literals contradicted, ties to the oldest) instead of a draw: "work" in work mode
+    #: only, "always" while learning too.  Draws remain where P(+) has no hypothesis.
+    analogy: str = ""
+    #: A draw in a state off the target is held until T holds (rule 2) or the timeout
+    #: (rule 5), through states that are off the target too: rule 1 never fires, so a
+    #: move that needs several sensor changes to reach the line is not judged bad halfway.
+    patient: bool = False
 
 
 FORWARD_MOVES = (Action.F, Action.L, Action.R)
@@ -55,5 +63,14 @@ FEATURES: dict[int, Features] = {
     Variant.RETREAT: Features(moves=FORWARD_MOVES, lost_moves=ALL_MOVES),
     Variant.RETREAT_CLOSED_BAN_GOAL: Features(
         moves=FORWARD_MOVES, lost_moves=ALL_MOVES, ban=True, closed=True, keep_goal=True
+    ),
+    Variant.FORWARD_CLOSED_BAN_GOAL_ANALOGY: Features(
+        moves=FORWARD_MOVES, ban=True, closed=True, keep_goal=True, analogy="work"
+    ),
+    Variant.FORWARD_CLOSED_BAN_GOAL_ANALOGY_ALWAYS: Features(
+        moves=FORWARD_MOVES, ban=True, closed=True, keep_goal=True, analogy="always"
+    ),
+    Variant.FORWARD_CLOSED_BAN_GOAL_PATIENT: Features(
+        moves=FORWARD_MOVES, ban=True, closed=True, keep_goal=True, patient=True
     ),
 }

@@ -50,7 +50,8 @@ DEFAULT_MAX_TRAIN_S = 300.0
 #: ... or after this many laps of progress: the paper's "a lap is enough", with margin.
 DEFAULT_MAX_TRAIN_LAPS = 2.0
 DEFAULT_TRACK = "oval"
-DEFAULT_VARIANT = "forward_closed_ban_goal"
+#: The variant ``djsm run`` and ``djsm sweep`` use without ``--variant`` (docs/results.md).
+DEFAULT_VARIANT = "forward_closed_ban_goal_analogy"
 RUN_MODES = ("rl", "teacher")
 
 TickCallback = Callable[[str, Session, Observation, Drive], None]

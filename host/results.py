@@ -32,7 +32,9 @@ NEW_TRACKS = ("docs/results/tracks/hairpin.json", "docs/results/tracks/kidney.js
 
 #: Each idea alone and the combinations worth showing (docs/djsm.md, Variants).
 ABLATION = ("paper", "forward", "ban", "closed", "goal", "strict", "forward_ban", "forward_closed_ban",
-            "forward_closed_ban_goal", "forward_strict_ban_goal", "retreat", "retreat_closed_ban_goal")
+            "forward_closed_ban_goal", "forward_strict_ban_goal", "retreat", "retreat_closed_ban_goal",
+            "forward_closed_ban_goal_patient", "forward_closed_ban_goal_analogy",
+            "forward_closed_ban_goal_analogy_always")
 
 Log = Callable[[str], None]
 

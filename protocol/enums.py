@@ -137,6 +137,9 @@ class Variant(IntEnum):
     FORWARD_CLOSED_STRICT_BAN_GOAL = 14
     RETREAT = 15  # forward moves while the line is seen; B too when no sensor sees it
     RETREAT_CLOSED_BAN_GOAL = 16
+    FORWARD_CLOSED_BAN_GOAL_ANALOGY = 17  # work mode: an unknown state acts by the nearest (+)hypothesis
+    FORWARD_CLOSED_BAN_GOAL_ANALOGY_ALWAYS = 18  # the same while learning too
+    FORWARD_CLOSED_BAN_GOAL_PATIENT = 19  # a draw off the target is held until T holds or the timeout
 
 
 class ConflictPolicy(IntEnum):

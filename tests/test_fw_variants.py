@@ -102,3 +102,52 @@ def test_strict_makes_losing_the_target_negative() -> None:
 
 def test_every_variant_has_features() -> None:
     assert set(FEATURES) == set(Variant)
+
+
+def _examples(out: list[Message]) -> list[Event]:
+    return [m for m in out if isinstance(m, Event) and m.kind == EventKind.EXAMPLE]
+
+
+def test_analogy_acts_by_the_nearest_hypothesis_in_work_mode_only() -> None:
+    s2_left = make_word(sensor_vector((False, True, False, False)), Action.L)  # "only sensor 2 sees: L"
+    state = adc(0, 1, 1, 0)  # sensors 2 and 3 see: neither rule is embedded
+    for variant, mode, source in ((Variant.FORWARD_CLOSED_BAN_GOAL, Mode.WORK, Source.RANDOM),
+                                  (Variant.FORWARD_CLOSED_BAN_GOAL_ANALOGY, Mode.LEARN_RL, Source.RANDOM),
+                                  (Variant.FORWARD_CLOSED_BAN_GOAL_ANALOGY, Mode.WORK, Source.HYPOTHESIS),
+                                  (Variant.FORWARD_CLOSED_BAN_GOAL_ANALOGY_ALWAYS, Mode.LEARN_RL, Source.HYPOTHESIS)):
+        learner, _ = make(variant)
+        learner.kb.hypotheses(Sign.POS).append(s2_left)
+        learner.kb.hypotheses(Sign.POS).append(make_word(0b01010101, Action.R))  # all four see: R
+        learner.set_mode(mode, 0)
+        d = learner.on_sensors(10, state)
+        assert d.source == source, (variant, mode)
+        if source == Source.HYPOTHESIS:
+            assert d.action == Action.L  # one literal off "only sensor 2", two off "all four"
+    learner, _ = make(Variant.FORWARD_CLOSED_BAN_GOAL_ANALOGY)
+    learner.kb.hypotheses(Sign.POS).append(make_word(0b00000100, Action.R))  # "sensor 3 sees: R"
+    learner.kb.hypotheses(Sign.NEG).append(make_word(0b10000000, Action.R))  # R is invalid where sensor 1 is dark
+    learner.set_mode(Mode.WORK, 0)
+    assert learner.on_sensors(10, adc(0, 0, 0, 0)).source == Source.RANDOM, "an invalid action is never taken"
+
+
+def test_patient_holds_a_draw_through_off_target_states_until_the_target() -> None:
+    for variant, rules in ((Variant.FORWARD_CLOSED_BAN_GOAL, [1]), (Variant.FORWARD_CLOSED_BAN_GOAL_PATIENT, [2])):
+        learner, out = make(variant, seed=3)
+        first = learner.on_sensors(0, adc(0, 0, 0, 0))  # lost: a draw
+        second = learner.on_sensors(10, adc(1, 0, 0, 0))  # sensor 1 sees: T = P2 still false
+        learner.on_sensors(20, adc(1, 1, 0, 0))  # sensor 2 sees: T holds
+        assert [e.rule for e in _examples(out)][:1] == rules, variant
+        if variant == Variant.FORWARD_CLOSED_BAN_GOAL_PATIENT:
+            assert second.action == first.action and second.source == Source.RANDOM
+            assert _examples(out)[0].word == make_word(sensor_vector((False,) * 4), first.action)
+
+
+def test_patient_sends_home_when_the_timeout_runs_out_on_the_way() -> None:
+    learner, out = make(Variant.FORWARD_CLOSED_BAN_GOAL_PATIENT, timeout_ms=300)
+    learner.on_sensors(0, adc(0, 0, 0, 0))
+    for t in range(10, 300, 10):
+        learner.on_sensors(t, adc(t // 10 % 2, 0, 0, 0))  # flickering off the target
+    assert not any(isinstance(m, Home) for m in out)
+    d = learner.on_sensors(300, adc(1, 0, 0, 0))
+    assert d.source == Source.WAITING_HOME and any(isinstance(m, Home) for m in out)
+    assert [(e.rule, e.sign) for e in _examples(out)] == [(5, Sign.NEG)]
