@@ -74,7 +74,10 @@ class Learner:
         self.strict = features.strict
         self.analogy = features.analogy
         self.patient = features.patient
+        self.approach = features.approach
         self.mode = int(config.boot_mode)
+        self.approaching = self.approach and self.mode == Mode.LEARN_RL
+        self.approach_t0 = NONE
         self.unknown_states = 0
         self.homes = 0
         self.last_t_ms = NONE
@@ -89,6 +92,8 @@ class Learner:
     def set_mode(self, mode: int, t_ms: int) -> None:
         self.mode = mode
         self._clear_hold()
+        self.approaching = self.approach and mode == Mode.LEARN_RL
+        self.approach_t0 = NONE
         self.waiting_home = False
         self.emit(Event(t_ms, EventKind.MODE, 0, mode, 0))
 
@@ -96,6 +101,8 @@ class Learner:
         """The host has put the robot back home (rule 5 is over)."""
         self.waiting_home = False
         self._clear_hold()
+        self.approaching = self.approach
+        self.approach_t0 = NONE
 
     def _clear_hold(self) -> None:
         self.hold_s = NONE
@@ -115,6 +122,12 @@ class Learner:
         if self.waiting_home:
             return self._drive(t_ms, Action.STOP, Source.WAITING_HOME)
         learning = mode == Mode.LEARN_RL
+        if learning and self.approaching:
+            if self.approach_t0 == NONE:
+                self.approach_t0 = t_ms
+            if s == LINE_LOST and t_ms - self.approach_t0 < self.timeout_ms:
+                return self._drive(t_ms, Action.F, Source.RANDOM)
+            self.approaching = False  # the line is in sight (or F did not find it): learning starts
         if self.hold_s != NONE:
             random_hold = self.hold_source == Source.RANDOM
             judged = learning and (random_hold or self.closed)
@@ -215,8 +228,11 @@ class Learner:
 
     def nearest(self, s: int) -> int:
         """The action of the (+)hypothesis with the fewest sensor literals that S
-        contradicts (ties to the oldest), skipping actions S makes invalid; 0 if none."""
+        contradicts (ties to the oldest), skipping actions S makes invalid unless every
+        move is; 0 if P(+) has no hypothesis."""
         invalid = self.invalid_bits(s)
+        if all(invalid & action_bit(a) for a in self.moves):
+            invalid = 0  # (-)knowledge that rules out everything says nothing here
         best_action = 0
         best_distance = 99
         for h in self.kb.hypotheses(Sign.POS):

@@ -37,6 +37,10 @@ class Features:
     #: (rule 5), through states that are off the target too: rule 1 never fires, so a
     #: move that needs several sensor changes to reach the line is not judged bad halfway.
     patient: bool = False
+    #: After HOMED and at the start of learning, drive F until a sensor sees the line
+    #: (or the timeout), classifying nothing: the way from home to the line is not the
+    #: task, and a lost state learned there is not the lost state on the track.
+    approach: bool = False
 
 
 FORWARD_MOVES = (Action.F, Action.L, Action.R)
@@ -72,5 +76,26 @@ FEATURES: dict[int, Features] = {
     ),
     Variant.FORWARD_CLOSED_BAN_GOAL_PATIENT: Features(
         moves=FORWARD_MOVES, ban=True, closed=True, keep_goal=True, patient=True
+    ),
+    Variant.RETREAT_CLOSED_BAN_GOAL_APPROACH: Features(
+        moves=FORWARD_MOVES, lost_moves=ALL_MOVES, ban=True, closed=True, keep_goal=True, approach=True
+    ),
+    Variant.RETREAT_CLOSED_BAN_GOAL_APPROACH_ANALOGY: Features(
+        moves=FORWARD_MOVES, lost_moves=ALL_MOVES, ban=True, closed=True, keep_goal=True, approach=True,
+        analogy="work"
+    ),
+    Variant.FORWARD_CLOSED_BAN_GOAL_APPROACH_ANALOGY: Features(
+        moves=FORWARD_MOVES, ban=True, closed=True, keep_goal=True, approach=True, analogy="work"
+    ),
+    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_ANALOGY: Features(
+        moves=FORWARD_MOVES, strict=True, ban=True, closed=True, keep_goal=True, analogy="work"
+    ),
+    Variant.RETREAT_CLOSED_STRICT_BAN_GOAL_APPROACH: Features(
+        moves=FORWARD_MOVES, lost_moves=ALL_MOVES, strict=True, ban=True, closed=True, keep_goal=True,
+        approach=True
+    ),
+    Variant.RETREAT_CLOSED_BAN_GOAL_PATIENT_APPROACH_ANALOGY: Features(
+        moves=FORWARD_MOVES, lost_moves=ALL_MOVES, ban=True, closed=True, keep_goal=True, approach=True,
+        analogy="work", patient=True
     ),
 }

@@ -34,7 +34,13 @@ NEW_TRACKS = ("docs/results/tracks/hairpin.json", "docs/results/tracks/kidney.js
 ABLATION = ("paper", "forward", "ban", "closed", "goal", "strict", "forward_ban", "forward_closed_ban",
             "forward_closed_ban_goal", "forward_strict_ban_goal", "retreat", "retreat_closed_ban_goal",
             "forward_closed_ban_goal_patient", "forward_closed_ban_goal_analogy",
-            "forward_closed_ban_goal_analogy_always")
+            "forward_closed_ban_goal_analogy_always", "forward_closed_ban_goal_approach_analogy",
+            "forward_closed_strict_ban_goal_analogy")
+
+#: Ideas for the lost state, measured where it matters: after the 90° corners.
+LOST_IDEAS = ("forward_closed_ban_goal", "forward_closed_strict_ban_goal_analogy", "retreat_closed_ban_goal",
+              "retreat_closed_ban_goal_approach", "retreat_closed_strict_ban_goal_approach",
+              "retreat_closed_ban_goal_approach_analogy", "retreat_closed_ban_goal_patient_approach_analogy")
 
 Log = Callable[[str], None]
 
@@ -251,6 +257,8 @@ class Plan:
     teacher_seeds: int = 10
     recommended: str = DEFAULT_VARIANT
     ablation: tuple[str, ...] = ABLATION
+    lost_ideas: tuple[str, ...] = LOST_IDEAS
+    lost_track: str = "corners"
     tracks: tuple[str, ...] = tuple(BUILTIN_TRACKS)
     new_tracks: tuple[str, ...] = NEW_TRACKS
     new_targets: tuple[str, ...] = NEW_TARGETS
@@ -262,6 +270,7 @@ class Plan:
             "reproduction": Study("reproduction", ("paper",), PAPER_TARGETS, self.tracks, self.seeds),
             "recommended": Study("recommended", (self.recommended,), PAPER_TARGETS, self.tracks, self.seeds),
             "ablation": Study("ablation", self.ablation, PAPER_TARGETS, first, self.ablation_seeds),
+            "lost": Study("lost", self.lost_ideas, PAPER_TARGETS[:1], (self.lost_track,), self.ablation_seeds),
             "generalisation": Study("generalisation", (self.recommended,), self.new_targets + PAPER_TARGETS[:1],
                                     self.new_tracks + first, self.ablation_seeds),
             "teacher": Study("teacher", ("paper",), PAPER_TARGETS[:1], self.tracks, self.teacher_seeds,
@@ -409,6 +418,10 @@ def _page(plan: Plan, runs: dict[str, list[dict[str, Any]]], fig_dir: Path, base
         lines += [f"### Each idea, alone and combined (track {plan.tracks[0]})", "",
                   table(summary_rows(abl), ("variant", "target") + SUMMARY_HEADER), "",
                   f"![ablation]({rel}/ablation.png)", "", *idea_effects(abl), ""]
+    lost = group(runs["lost"], "variant", "target", "track")
+    if lost:
+        lines += ["### The lost state: ideas for the 90° corners", "",
+                  table(summary_rows(lost), head + SUMMARY_HEADER), ""]
     lines += [
         "### On tracks and targets the project was never tuned on",
         "",

@@ -140,6 +140,12 @@ class Variant(IntEnum):
     FORWARD_CLOSED_BAN_GOAL_ANALOGY = 17  # work mode: an unknown state acts by the nearest (+)hypothesis
     FORWARD_CLOSED_BAN_GOAL_ANALOGY_ALWAYS = 18  # the same while learning too
     FORWARD_CLOSED_BAN_GOAL_PATIENT = 19  # a draw off the target is held until T holds or the timeout
+    RETREAT_CLOSED_BAN_GOAL_APPROACH = 20  # from home, F until a sensor sees the line, learning nothing
+    RETREAT_CLOSED_BAN_GOAL_APPROACH_ANALOGY = 21
+    RETREAT_CLOSED_BAN_GOAL_PATIENT_APPROACH_ANALOGY = 22
+    FORWARD_CLOSED_BAN_GOAL_APPROACH_ANALOGY = 23
+    FORWARD_CLOSED_STRICT_BAN_GOAL_ANALOGY = 24
+    RETREAT_CLOSED_STRICT_BAN_GOAL_APPROACH = 25
 
 
 class ConflictPolicy(IntEnum):

@@ -151,3 +151,38 @@ def test_patient_sends_home_when_the_timeout_runs_out_on_the_way() -> None:
     d = learner.on_sensors(300, adc(1, 0, 0, 0))
     assert d.source == Source.WAITING_HOME and any(isinstance(m, Home) for m in out)
     assert [(e.rule, e.sign) for e in _examples(out)] == [(5, Sign.NEG)]
+
+
+def test_approach_drives_forward_from_home_to_the_line_learning_nothing() -> None:
+    learner, out = make(Variant.RETREAT_CLOSED_BAN_GOAL_APPROACH, timeout_ms=300)
+    for t in range(0, 200, 10):
+        d = learner.on_sensors(t, adc(0, 0, 0, 0))  # lost, on the way from home
+        assert (d.action, d.source) == (Action.F, Source.RANDOM)
+    learner.on_sensors(200, adc(1, 0, 0, 0))  # the line: learning starts here
+    assert not _examples(out) and not any(isinstance(m, Home) for m in out)
+    for t in range(210, 800, 10):  # lost again, on the track: draws are judged, rule 5 sends home
+        learner.on_sensors(t, adc(0, 0, 0, 0))
+    assert any(isinstance(m, Home) for m in out)
+    learner.homed()
+    assert learner.on_sensors(900, adc(0, 0, 0, 0)).action == Action.F, "each way from home is an approach"
+    # Without the switch, the first lost state is a draw and is judged.
+    learner, out = make(Variant.RETREAT_CLOSED_BAN_GOAL, timeout_ms=300, seed=5)
+    for t in range(0, 400, 10):
+        learner.on_sensors(t, adc(0, 0, 0, 0))
+    assert [e.rule for e in _examples(out)] == [5]
+
+
+def test_approach_gives_up_at_the_timeout_when_forward_finds_no_line() -> None:
+    learner, out = make(Variant.RETREAT_CLOSED_BAN_GOAL_APPROACH, timeout_ms=300, seed=7)
+    sources = [learner.on_sensors(t, adc(0, 0, 0, 0)).source for t in range(0, 1000, 10)]
+    assert Source.WAITING_HOME in sources, "after the approach, learning draws and rule 5 applies"
+
+
+def test_analogy_ignores_negative_knowledge_that_rules_out_every_move() -> None:
+    learner, _ = make(Variant.FORWARD_CLOSED_BAN_GOAL_ANALOGY)
+    learner.kb.hypotheses(Sign.POS).append(make_word(0b00000100, Action.R))  # "sensor 3 sees: R"
+    for action in (Action.F, Action.L, Action.R):  # where sensor 1 is dark, every forward move failed
+        learner.kb.hypotheses(Sign.NEG).append(make_word(0b10000000, action))
+    learner.set_mode(Mode.WORK, 0)
+    d = learner.on_sensors(10, adc(0, 0, 0, 0))
+    assert (d.action, d.source) == (Action.R, Source.HYPOTHESIS)

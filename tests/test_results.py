@@ -13,7 +13,8 @@ RING = str(Path(__file__).parent / "data" / "ring.json")
 
 def test_regenerate_writes_the_page_from_runs_and_resumes(tmp_path: Path) -> None:
     plan = Plan(seeds=1, ablation_seeds=1, baseline_seeds=1, teacher_seeds=1, tracks=(RING,),
-                new_tracks=(), new_targets=("P3",), ablation=("paper", "forward"), budgets=(10.0,))
+                new_tracks=(), new_targets=("P3",), ablation=("paper", "forward"), budgets=(10.0,),
+                lost_ideas=("retreat_closed_ban_goal_approach",), lost_track=RING)
     logged: list[str] = []
     readme = tmp_path / "README.md"
     readme.write_text("intro\n<!-- djsm:learning -->\n<!-- /djsm:learning -->\nrest\n")
@@ -26,6 +27,7 @@ def test_regenerate_writes_the_page_from_runs_and_resumes(tmp_path: Path) -> Non
     for r in runs:
         assert f"{r['result']}" in text
     assert "## 1. The paper's method" in text and "11223344 FBLR" in text
+    assert "| retreat_closed_ban_goal_approach | P2 | ring |" in text, "the lost-state study has its table"
     block = read_block(readme.read_text(), "learning")
     paper_good = sum(r["result"] == "good" for r in runs if r["variant"] == "paper" and r["target"] == "P2"
                      and r["mode"] == "rl")
