@@ -233,6 +233,27 @@ def evaluate(session: Session, config: FirmwareConfig, on_tick: TickCallback | N
     }
 
 
+#: ADC readings of a probe: far on either side of every threshold of the firmware and the teacher.
+PROBE_DARK, PROBE_LIGHT = 1000, 20
+
+
+def teacher_match(session: Session, t_ms: int) -> dict[str, int]:
+    """Ask the trained robot, in work mode, for its move in each of the 16 line states
+    and hold it against the built-in teacher's: how many states a rule decides, and in
+    how many the rule's move is the teacher's."""
+    teacher = EdgeFollower()
+    session.set_mode(Mode.WORK)
+    by_rule = same = 0
+    for mask in range(16):
+        adc = tuple(PROBE_DARK if mask >> k & 1 else PROBE_LIGHT for k in range(4))
+        t_ms += 1000  # a new state each time, a timeout apart: no hold carries over
+        drive = session.tick(Observation(t_ms, adc, (0.0, 0.0, 0.0), 0.0, 0.0, (0.0, 0.0)))  # type: ignore[arg-type]
+        if drive.source == Source.HYPOTHESIS:
+            by_rule += 1
+            same += drive.action == Action[teacher(adc)]  # type: ignore[arg-type]
+    return {"states": 16, "by_rule": by_rule, "same": same}
+
+
 def kb_json(kb: KnowledgeBase) -> dict[str, Any]:
     """The knowledge base as a run's JSON has it: hypotheses as ``positive``/``negative``."""
     return {
@@ -285,6 +306,7 @@ def run_experiment(spec: RunSpec, where: str = "subprocess", flash: str | None =
         training = train(session, spec, on_tick)
         wall_eval = time.perf_counter()
         evaluation = evaluate(session, config, on_tick)
+        match = teacher_match(session, session.world.t_ms) if spec.mode == "teacher" else None
         wall_end = time.perf_counter()
         session.set_mode(Mode.IDLE)
         kb = session.read_kb()
@@ -314,6 +336,7 @@ def run_experiment(spec: RunSpec, where: str = "subprocess", flash: str | None =
         **kb_json(kb),
         "training": training,
         "evaluation": evaluation,
+        **({"teacher_match": match} if match is not None else {}),
         "link": link_stats,
         "firmware": firmware_json(hello, status, session),
         "timing": {
@@ -367,6 +390,7 @@ def evaluate_only(where: str = "subprocess", flash: str | None = None, track_nam
         "conflict": _enum_name(ConflictPolicy, config.conflict),
         **kb_json(kb),
         "evaluation": evaluation,
+        **({"teacher_match": match} if match is not None else {}),
         "link": link_stats,
         "firmware": firmware_json(hello, status, session),
         "timing": {

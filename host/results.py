@@ -163,6 +163,23 @@ def summary_rows(groups: dict[tuple[str, ...], list[dict[str, Any]]]) -> list[tu
     return rows
 
 
+def teacher_rows(groups: dict[tuple[str, ...], list[dict[str, Any]]]) -> list[tuple[str, ...]]:
+    rows = []
+    for key, runs in groups.items():
+        probed = [r["teacher_match"] for r in runs if "teacher_match" in r]
+        if not probed:
+            continue
+
+        def median(values: Iterable[float]) -> str:
+            return f"{statistics.median(values):g}"
+
+        rows.append((*key, median(r["training"]["examples_pos"] for r in runs),
+                     median(len(r["positive"]) for r in runs), median(m["by_rule"] for m in probed),
+                     median(m["same"] for m in probed),
+                     f"{sum(m['same'] == m['states'] for m in probed)}/{len(probed)}"))
+    return rows
+
+
 SUMMARY_HEADER = ("good", "training s (median / p90)", "training laps (median)",
                   "complete within 2 laps", "(+)/(−) hypotheses (median)", "runs without (−)")
 
@@ -436,5 +453,10 @@ def _page(plan: Plan, runs: dict[str, list[dict[str, Any]]], fig_dir: Path, base
         table(summary_rows(group(runs["teacher"], "variant", "target", "track")), head + SUMMARY_HEADER),
         "",
     ]
+    lines += ["What it took and whether the robot moves as the teacher: its move in each of the 16 line "
+              "states, asked in work mode after training (medians over the seeds):", "",
+              table(teacher_rows(group(runs["teacher"], "variant", "target", "track")),
+                    head + ("(+)examples", "(+)hypotheses", "states a rule decides", "states moved as the teacher",
+                            "runs moving as the teacher in all 16")), ""]
     lines += ["Example knowledge bases learned from the teacher:", "", example_tables(runs["teacher"], 2), ""]
     return "\n".join(lines)

@@ -81,3 +81,41 @@ def test_builtin_teacher_is_good_with_the_firmware_moves(track: str) -> None:
 def test_bad_input_is_refused_before_anything_starts(spec: RunSpec, message: str) -> None:
     with pytest.raises(UsageError, match=message.replace("(", "\\(").replace(".", "\\.")):
         run_experiment(spec, where="subprocess")
+
+
+def _probe_with_rules(tmp_path: Path, rules: list[int]) -> dict[str, int]:
+    from host import flasher
+    from host.experiment import teacher_match
+    from host.firmware_process import InProcessFirmware
+    from host.kb_tools import write_kb
+    from host.session import KnowledgeBase, Session
+
+    with InProcessFirmware(tmp_path / "probe.flash") as link:
+        flasher.upload(link, FirmwareConfig(seed=3))
+        write_kb(link, KnowledgeBase(hypotheses_pos=tuple(rules)), save=False)
+        track = load_track(RING)
+        return teacher_match(Session(link, LineWorld(track), track), 0)
+
+
+def test_teacher_match_counts_the_states_moved_as_the_teacher(tmp_path: Path) -> None:
+    from protocol import Action
+    from protocol.words import make_word, sensor_vector
+
+    teacher = EdgeFollower()
+    rules = []
+    for mask in range(16):
+        sees = tuple(bool(mask >> k & 1) for k in range(4))
+        adc = tuple(900 if s else 100 for s in sees)
+        rules.append(make_word(sensor_vector(sees), Action[teacher(adc)]))  # type: ignore[arg-type]
+    assert _probe_with_rules(tmp_path, rules) == {"states": 16, "by_rule": 16, "same": 16}
+    wrong = rules[:5] + [(rules[5] & ~0xF) | (0x1 if rules[5] & 0xF != 0x1 else 0x2)] + rules[6:]
+    assert _probe_with_rules(tmp_path, wrong) == {"states": 16, "by_rule": 16, "same": 15}
+    assert _probe_with_rules(tmp_path, []) == {"states": 16, "by_rule": 0, "same": 0}
+
+
+def test_a_teacher_run_reports_its_match() -> None:
+    r = run_experiment(RunSpec(seed=1, track=RING, mode="teacher", variant="paper", max_train_s=40),
+                       where="inprocess")
+    m = r["teacher_match"]
+    assert m["states"] == 16 and 0 < m["by_rule"] <= 16 and m["same"] <= m["by_rule"]
+    assert "teacher_match" not in run_experiment(RunSpec(seed=1, track=RING, max_train_s=20), where="inprocess")
