@@ -350,6 +350,12 @@ def regenerate(out: Path, plan: Plan, jobs: int, log: Log, machine: dict[str, An
     return path
 
 
+def _baseline_key(method: str, target: str, track: str, seed: int, budget_s: float,
+                  variant: str) -> tuple[str, str, str, int, float, str]:
+    """What decides a baseline run: the DJSM variant too, which Q-learning has none of."""
+    return (method, target, track, seed, float(budget_s), variant if method == "djsm" else "")
+
+
 def _baseline_section(plan: Plan, jobs: int, log: Log, fig_dir: Path, run: bool = True) -> str:
     from . import baseline
 
@@ -360,22 +366,24 @@ def _baseline_section(plan: Plan, jobs: int, log: Log, fig_dir: Path, run: bool 
     if cache.exists():
         for line in cache.read_text().splitlines():
             row = json.loads(line)
-            done[(row["method"], row["target"], row["track"], row["seed"], row["budget_s"])] = row
+            done[_baseline_key(row["method"], row["target"], row["track"], row["seed"], row["budget_s"],
+                               row.get("variant", ""))] = row
     for target in PAPER_TARGETS:
         tasks = baseline.make_tasks(target, plan.tracks[0], range(1, plan.baseline_seeds + 1), plan.budgets,
                                     plan.recommended)
-        todo = [t for t in tasks if (t.method, t.target, t.track, t.seed, t.budget_s) not in done]
+        keys = {t: _baseline_key(t.method, t.target, t.track, t.seed, t.budget_s, t.variant) for t in tasks}
+        todo = [t for t in tasks if keys[t] not in done]
         if todo and not run:
             log(f"baseline {target}: {len(todo)} runs missing")
             tasks = [t for t in tasks if t not in todo]
         elif todo:
             log(f"baseline {target}: {len(todo)} runs to do")
-            for row in baseline.map_tasks(todo, jobs):
-                done[(row["method"], row["target"], row["track"], row["seed"], row["budget_s"])] = row
+            for task, row in zip(todo, baseline.map_tasks(todo, jobs)):
+                done[keys[task]] = row
                 with cache.open("a") as f:
                     f.write(json.dumps(row) + "\n")
-        rows = [done[(t.method, t.target, t.track, t.seed, t.budget_s)] for t in tasks]
-        title = f"target {target}, track {plan.tracks[0]}"
+        rows = [done[keys[t]] for t in tasks]
+        title = f"target {target}, track {plan.tracks[0]}, DJSM variant {plan.recommended}"
         parts.append("```\n" + baseline.format_table(baseline.summarise(rows), title) + "\n```")
     return "\n\n".join(parts)
 

@@ -42,3 +42,17 @@ def test_regenerate_writes_the_page_from_runs_and_resumes(tmp_path: Path) -> Non
     regenerate(tmp_path, plan, 2, logged.append, {"cores": 2})
     assert (tmp_path / "results" / "runs.jsonl").read_text() == before, "a second call redoes nothing"
     assert not any("to do" in line for line in logged)
+
+
+def test_the_baseline_cache_tells_djsm_variants_apart(tmp_path: Path) -> None:
+    from host.results import _baseline_section
+
+    logged: list[str] = []
+    for variant in ("paper", "forward", "paper"):
+        plan = Plan(baseline_seeds=1, tracks=(RING,), budgets=(5.0,), recommended=variant)
+        logged.clear()
+        text = _baseline_section(plan, 1, logged.append, tmp_path)
+        assert f"DJSM variant {variant}" in text
+    assert not logged, "a variant measured before is not run again"
+    rows = [json.loads(line) for line in (tmp_path / "baseline.jsonl").read_text().splitlines()]
+    assert sorted(r.get("variant", "-") for r in rows if r["method"] == "djsm") == ["forward"] * 2 + ["paper"] * 2
