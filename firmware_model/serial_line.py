@@ -1,7 +1,7 @@
 """A pyserial port as the UART driver sees it: ``read_some`` never blocks, ``wait`` does.
 
-Where the port has a file descriptor (a tty, a pty) a read is one ``os.read`` and a
-wait one ``select``: the receive interrupt of a real part costs nothing, and in the
+Where the port has a file descriptor (a tty, a pty) a read is one ``os.read``, a write
+one ``os.write`` and a wait one ``select``: the receive interrupt of a real part costs nothing, and in the
 model every system call of the control tick counts.  Ports without one (``loop://``,
 ``socket://``) go through pyserial's own calls.
 
@@ -63,7 +63,17 @@ class SerialLine:
         return True
 
     def write(self, data: bytes) -> int | None:
-        return self.port.write(data)
+        """Send ``data`` whole: one ``os.write`` where the line takes it all, pyserial's
+        waiting write for whatever a full line leaves over."""
+        if self._fd is None:
+            return self.port.write(data)
+        try:
+            n = os.write(self._fd, data)
+        except (BlockingIOError, InterruptedError):
+            n = 0
+        if n < len(data):
+            self.port.write(data[n:])
+        return len(data)
 
     def close(self) -> None:
         self.port.close()

@@ -390,7 +390,6 @@ def evaluate_only(where: str = "subprocess", flash: str | None = None, track_nam
         "conflict": _enum_name(ConflictPolicy, config.conflict),
         **kb_json(kb),
         "evaluation": evaluation,
-        **({"teacher_match": match} if match is not None else {}),
         "link": link_stats,
         "firmware": firmware_json(hello, status, session),
         "timing": {

@@ -10,6 +10,7 @@ an unknown type UNKNOWN_TYPE.  All integers are little-endian.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import struct
 from typing import Any, ClassVar, TypeVar
 
@@ -87,12 +88,16 @@ def _check_adc(adc: tuple[int, ...]) -> None:
         _range(f"adc[{k}]", v, 0, ADC_MAX)
 
 
+@functools.cache
+def _values(enum: type) -> frozenset[int]:
+    # A set lookup: calling the enum costs more than the rest of a DRIVE's encoding.
+    return frozenset(m.value for m in enum)  # type: ignore[attr-defined]
+
+
 def _enum(name: str, value: int, enum: type) -> None:
-    try:
-        enum(value)
-    except ValueError:
-        allowed = ", ".join(f"{m.value} {m.name}" for m in enum)
-        raise MessageError(f"{name}={value} is not one of {allowed}", NackCode.OUT_OF_RANGE) from None
+    if value not in _values(enum):
+        allowed = ", ".join(f"{m.value} {m.name}" for m in enum)  # type: ignore[attr-defined]
+        raise MessageError(f"{name}={value} is not one of {allowed}", NackCode.OUT_OF_RANGE)
 
 
 @_register(MsgType.PING, "nonce" / cs.Int32ul)
