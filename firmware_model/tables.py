@@ -25,9 +25,9 @@ class WordTable:
         return self.count
 
     def __iter__(self) -> Iterator[int]:
-        words = self._words
-        for i in range(self.count):
-            yield words[i]
+        # A copy made in C, then iterated: several times faster than a generator over
+        # indices, and the per-tick decide walks the hypothesis tables.
+        return iter(self._words[: self.count])
 
     def __getitem__(self, i: int) -> int:
         if not 0 <= i < self.count:
