@@ -30,7 +30,8 @@ FRAME_TX_SCRATCH = MAX_BODY_SIZE
 CONFIG_COPY = IMAGE_SIZE
 #: Bytes per stored DJSM word (12 bits used).
 WORD_BYTES = 2
-#: Learner state: pending example (word, t0), hold action, last S, flags.
+#: Learner state: pending example (word 2, t0 4), hold action 1, last S 1, start of the
+#: approach from home 4 (variant approach), flags 1 (mode, waiting for home, approaching).
 LEARNER_STATE = 16
 #: Sensor hysteresis state: one "sees" flag per sensor.
 SENSOR_STATE = 4
