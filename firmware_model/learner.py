@@ -78,6 +78,8 @@ class Learner:
         self.mode = int(config.boot_mode)
         self.approaching = self.approach and self.mode == Mode.LEARN_RL
         self.approach_t0 = NONE
+        self._nearest_key: tuple[int, int, int] | None = None
+        self._nearest_action = 0
         self.unknown_states = 0
         self.homes = 0
         self.last_t_ms = NONE
@@ -230,6 +232,14 @@ class Learner:
         """The action of the (+)hypothesis with the fewest sensor literals that S
         contradicts (ties to the oldest), skipping actions S makes invalid unless every
         move is; 0 if P(+) has no hypothesis."""
+        # A robot in work mode sits in one uncovered state for many ticks, and nothing
+        # changes the bases there: the last answer stands while S and the tables do.
+        key = (s, self.kb.hypotheses(Sign.POS).stamp, self.kb.hypotheses(Sign.NEG).stamp)
+        if key != self._nearest_key:
+            self._nearest_key, self._nearest_action = key, self._nearest(s)
+        return self._nearest_action
+
+    def _nearest(self, s: int) -> int:
         invalid = self.invalid_bits(s)
         if all(invalid & action_bit(a) for a in self.moves):
             invalid = 0  # (-)knowledge that rules out everything says nothing here

@@ -31,7 +31,8 @@ CONFIG_COPY = IMAGE_SIZE
 #: Bytes per stored DJSM word (12 bits used).
 WORD_BYTES = 2
 #: Learner state: pending example (word 2, t0 4), hold action 1, last S 1, start of the
-#: approach from home 4 (variant approach), flags 1 (mode, waiting for home, approaching).
+#: approach from home 4 (variant approach), the last nearest-rule answer (S 1, action 1),
+#: flags 1 (mode, waiting for home, approaching, tables changed since that answer).
 LEARNER_STATE = 16
 #: Sensor hysteresis state: one "sees" flag per sensor.
 SENSOR_STATE = 4

@@ -7,19 +7,26 @@ the linear scan a small MCU would do runs at C speed here.
 
 from __future__ import annotations
 
+import itertools
 from array import array
 from collections.abc import Iterator
+
+# Stamps are unique across every table, so (table stamps) names one state of the bases.
+_STAMPS = itertools.count(1)
 
 
 class WordTable:
     """An append-only array of 16-bit words with a fixed capacity."""
 
-    __slots__ = ("capacity", "count", "_words")
+    __slots__ = ("capacity", "count", "_words", "stamp")
 
     def __init__(self, capacity: int) -> None:
         self.capacity = capacity
         self.count = 0
         self._words = array("H", bytes(2 * capacity))
+        #: Changes with every change of the table: what was derived from it under an
+        #: older stamp no longer holds (on a part, a "dirty" flag does this job).
+        self.stamp = next(_STAMPS)
 
     def __len__(self) -> int:
         return self.count
@@ -55,6 +62,7 @@ class WordTable:
             return False
         self._words[self.count] = word
         self.count += 1
+        self.stamp = next(_STAMPS)
         return True
 
     def remove_at(self, i: int) -> None:
@@ -62,6 +70,8 @@ class WordTable:
         words = self._words
         words[i : self.count - 1] = words[i + 1 : self.count]
         self.count -= 1
+        self.stamp = next(_STAMPS)
 
     def clear(self) -> None:
         self.count = 0
+        self.stamp = next(_STAMPS)

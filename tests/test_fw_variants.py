@@ -186,3 +186,20 @@ def test_analogy_ignores_negative_knowledge_that_rules_out_every_move() -> None:
     learner.set_mode(Mode.WORK, 0)
     d = learner.on_sensors(10, adc(0, 0, 0, 0))
     assert (d.action, d.source) == (Action.R, Source.HYPOTHESIS)
+
+
+def test_analogy_answers_afresh_whenever_a_base_changes() -> None:
+    learner, _ = make(Variant.FORWARD_CLOSED_BAN_GOAL_ANALOGY)
+    learner.set_mode(Mode.WORK, 0)
+    pos, neg = learner.kb.hypotheses(Sign.POS), learner.kb.hypotheses(Sign.NEG)
+    pos.append(make_word(0b01010101, Action.L))  # all four see: L (four literals off the lost state)
+    state = adc(0, 0, 0, 0)
+    assert learner.on_sensors(10, state).action == Action.L
+    pos.append(make_word(0b00000001, Action.R))  # sensor 4 sees: R (one literal off)
+    assert learner.on_sensors(20, state).action == Action.R
+    neg.append(make_word(0b00000010, Action.R))  # R is invalid where sensor 4 is dark
+    assert learner.on_sensors(30, state).action == Action.L
+    neg.clear()
+    assert learner.on_sensors(40, state).action == Action.R
+    pos.remove_at(1)
+    assert learner.on_sensors(50, state).action == Action.L
