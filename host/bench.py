@@ -221,11 +221,12 @@ def run_bench(quick: bool = False, log: Callable[[str], None] = print, track: st
     results["bytes_per_tick_busier_direction"] = round(per_direction, 2)
     results["link_utilisation_115200"] = round(per_direction * CONTROL_HZ / bytes_per_s, 4)
     results["link_utilisation_115200_both_directions"] = round(results["bytes_per_tick"] * CONTROL_HZ / bytes_per_s, 4)
-    log("one default run (firmware process on a pty) ...")
+    log("default runs (firmware process on a pty) ...")
     spec = RunSpec(max_train_s=30.0) if quick else RunSpec()
     if track:
         spec = dataclasses.replace(spec, track=track)
-    results["run_wall_s"] = round(_timed(lambda: run_experiment(spec, where="subprocess")), 2)
+    run_walls = [_timed(lambda: run_experiment(spec, where="subprocess")) for _ in range(1 if quick else 3)]
+    results["run_wall_s"] = round(statistics.median(run_walls), 2)
     log("sweep with 2 jobs ...")
     n = 2 if quick else 8
     specs = seed_specs(dataclasses.replace(spec), range(1, n + 1))
@@ -245,7 +246,7 @@ def format_bench(r: dict[str, Any]) -> str:
         ("simulator step (physics + sensors), us", r["sim_step_us"]),
         ("encode / decode SENSORS, us", f"{r['encode_sensors_us']} / {r['decode_sensors_us']}"),
         ("encode / decode DRIVE, us", f"{r['encode_drive_us']} / {r['decode_drive_us']}"),
-        ("one default djsm run, wall s", r["run_wall_s"]),
+        ("one default djsm run, wall s (median of 3)", r["run_wall_s"]),
         (f"djsm sweep --jobs 2, runs/min ({r['sweep_runs']} runs)", r["sweep_runs_per_min"]),
         ("bytes per control tick (both directions)", r["bytes_per_tick"]),
         ("link utilisation at 115200 baud, 100 Hz (busier direction)", f"{r['link_utilisation_115200'] * 100:.1f} %"),
