@@ -44,6 +44,8 @@ from .sweep import map_runs, seed_specs
 from .transports.memory import memory_pair
 
 CONTROL_HZ = 100
+#: Default runs timed for ``run_wall_s`` (each takes seconds; the pty figure has more).
+RUN_REPEATS = 3
 
 
 def _median_rate(samples: list[float]) -> float:
@@ -225,7 +227,7 @@ def run_bench(quick: bool = False, log: Callable[[str], None] = print, track: st
     spec = RunSpec(max_train_s=30.0) if quick else RunSpec()
     if track:
         spec = dataclasses.replace(spec, track=track)
-    run_walls = [_timed(lambda: run_experiment(spec, where="subprocess")) for _ in range(1 if quick else 3)]
+    run_walls = [_timed(lambda: run_experiment(spec, where="subprocess")) for _ in range(1 if quick else RUN_REPEATS)]
     results["run_wall_s"] = round(statistics.median(run_walls), 2)
     log("sweep with 2 jobs ...")
     n = 2 if quick else 8
@@ -246,7 +248,7 @@ def format_bench(r: dict[str, Any]) -> str:
         ("simulator step (physics + sensors), us", r["sim_step_us"]),
         ("encode / decode SENSORS, us", f"{r['encode_sensors_us']} / {r['decode_sensors_us']}"),
         ("encode / decode DRIVE, us", f"{r['encode_drive_us']} / {r['decode_drive_us']}"),
-        ("one default djsm run, wall s (median of 3)", r["run_wall_s"]),
+        (f"one default djsm run, wall s (median of {RUN_REPEATS})", r["run_wall_s"]),
         (f"djsm sweep --jobs 2, runs/min ({r['sweep_runs']} runs)", r["sweep_runs_per_min"]),
         ("bytes per control tick (both directions)", r["bytes_per_tick"]),
         ("link utilisation at 115200 baud, 100 Hz (busier direction)", f"{r['link_utilisation_115200'] * 100:.1f} %"),
@@ -268,6 +270,8 @@ class Target:
     bound: float
     at_least: bool
     unit: str = ""
+    #: Shown as value * scale (a fraction as a percentage).
+    scale: float = 1.0
 
     def met(self, r: dict[str, Any]) -> bool:
         value = float(r[self.key])
@@ -280,14 +284,12 @@ TARGETS = (
     Target("firmware tick p99", "firmware_tick_p99_us", 1000, False, " us"),
     Target("one default djsm run", "run_wall_s", 5, False, " s"),
     Target("djsm sweep --jobs 2, runs/min", "sweep_runs_per_min", 100 / 3, True),
-    Target("link utilisation at 115200 baud, 100 Hz", "link_utilisation_115200", 0.35, False),
+    Target("link utilisation at 115200 baud, 100 Hz", "link_utilisation_115200", 0.35, False, " %", 100.0),
 )
 
 
 def _shown(target: Target, value: float) -> str:
-    if target.key == "link_utilisation_115200":
-        return f"{value * 100:.1f} %"
-    return f"{value:,.1f}{target.unit}"
+    return f"{value * target.scale:,.1f}{target.unit}"
 
 
 def readme_speed(r: dict[str, Any]) -> str:

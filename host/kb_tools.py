@@ -46,7 +46,7 @@ from protocol.words import C_BITS, C_MASK, S_MASK, format_word, miss_bit, parse_
 
 from . import flasher
 from .errors import LinkError, NackError, UsageError
-from .experiment import firmware_link
+from .experiment import firmware_link, kb_json
 from .kb_table import LABEL_WIDTH, format_kb
 from .link import Link
 from .session import KnowledgeBase, read_kb
@@ -170,14 +170,8 @@ def write_kb(link: Link, kb: KnowledgeBase, save: bool = True) -> KnowledgeBase:
 
 
 def kb_to_json(kb: KnowledgeBase) -> dict[str, Any]:
-    return {
-        "positive": [format_word(w) for w in kb.hypotheses_pos],
-        "negative": [format_word(w) for w in kb.hypotheses_neg],
-        "examples": {
-            "positive": [format_word(w) for w in kb.examples_pos],
-            "negative": [format_word(w) for w in kb.examples_neg],
-        },
-    }
+    """The KB file's body: the same keys as a run's JSON, so either loads back."""
+    return kb_json(kb)
 
 
 def _check_word(word: int, example: bool) -> str | None:

@@ -10,6 +10,7 @@ from typing import Any
 from protocol import ConflictPolicy, Variant
 from sim import BUILTIN_TRACKS
 
+from ..doc_blocks import read_text
 from ..errors import UsageError
 from ..experiment import DEFAULT_MAX_TRAIN_LAPS, DEFAULT_MAX_TRAIN_S, DEFAULT_TRACK, DEFAULT_VARIANT, RUN_MODES, RunSpec
 
@@ -52,9 +53,8 @@ def write_json(path: str | None, data: Any) -> None:
 
 def read_json(path: str) -> Any:
     """A JSON file written by an earlier command (UsageError naming what is wrong)."""
+    text = read_text(path)
     try:
-        return json.loads(Path(path).read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise UsageError(f"cannot read {path}: {exc.strerror}") from exc
+        return json.loads(text)
     except ValueError as exc:
         raise UsageError(f"{path} is not JSON: {exc}") from exc
