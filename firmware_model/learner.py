@@ -75,9 +75,15 @@ class Learner:
         self.analogy = features.analogy
         self.patient = features.patient
         self.approach = features.approach
+        self.recover = features.recover
+        self.eager = features.eager
+        #: Variant recover: the turn towards where the line was last seen.
+        self.line_side = Action.R
         self.mode = int(config.boot_mode)
         self.approaching = self.approach and self.mode == Mode.LEARN_RL
-        self.approach_t0 = NONE
+        #: When the robot lost sight of the line: the start of the approach from home, or
+        #: (variant recover) of the lost state; NONE while a sensor sees the line.
+        self.lost_t0 = NONE
         self._nearest_key: tuple[int, int, int] | None = None
         self._nearest_action = 0
         self.unknown_states = 0
@@ -95,7 +101,8 @@ class Learner:
         self.mode = mode
         self._clear_hold()
         self.approaching = self.approach and mode == Mode.LEARN_RL
-        self.approach_t0 = NONE
+        self.lost_t0 = NONE
+        self.line_side = Action.R  # each start of work mode knows only what it sees
         self.waiting_home = False
         self.emit(Event(t_ms, EventKind.MODE, 0, mode, 0))
 
@@ -104,7 +111,7 @@ class Learner:
         self.waiting_home = False
         self._clear_hold()
         self.approaching = self.approach
-        self.approach_t0 = NONE
+        self.lost_t0 = NONE
 
     def _clear_hold(self) -> None:
         self.hold_s = NONE
@@ -124,12 +131,15 @@ class Learner:
         if self.waiting_home:
             return self._drive(t_ms, Action.STOP, Source.WAITING_HOME)
         learning = mode == Mode.LEARN_RL
+        if self.recover and s != LINE_LOST:
+            self._note_side(s)
         if learning and self.approaching:
-            if self.approach_t0 == NONE:
-                self.approach_t0 = t_ms
-            if s == LINE_LOST and t_ms - self.approach_t0 < self.timeout_ms:
+            if self.lost_t0 == NONE:
+                self.lost_t0 = t_ms
+            if s == LINE_LOST and t_ms - self.lost_t0 < self.timeout_ms:
                 return self._drive(t_ms, Action.F, Source.RANDOM)
             self.approaching = False  # the line is in sight (or F did not find it): learning starts
+            self.lost_t0 = NONE
         if self.hold_s != NONE:
             random_hold = self.hold_source == Source.RANDOM
             judged = learning and (random_hold or self.closed)
@@ -155,6 +165,8 @@ class Learner:
                 self._clear_hold()  # work mode: draw again, nobody to send home
             elif random_hold:
                 return self._drive(t_ms, self.hold_action, Source.RANDOM)
+        if self.recover and s == LINE_LOST:
+            return self._recover(t_ms, learning)
         action = self.decide(s)
         if action:
             if self.closed and (self.hold_s == NONE or self.hold_action != action):
@@ -179,6 +191,27 @@ class Learner:
         """Variant ``patient``: a draw that left one off-target state for another is
         still on its way to the target and is not judged yet."""
         return self.patient and random_hold and not self.target(s) and not self.target(self.hold_s)
+
+    def _note_side(self, s: int) -> None:
+        """Variant ``recover``: remember on which side of the robot the line is."""
+        self.lost_t0 = NONE
+        seen = seen_mask(s)
+        s1, s2, s3, s4 = (bool(seen & (1 << k)) for k in range(4))
+        # An outer sensor says more than an inner one: the line is further that way.
+        if s1 != s4:
+            self.line_side = Action.L if s1 else Action.R
+        elif s2 != s3:
+            self.line_side = Action.L if s2 else Action.R
+
+    def _recover(self, t_ms: int, learning: bool) -> Drive:
+        """Variant ``recover``: lost, turn towards the line; learning, home after the timeout."""
+        if self.lost_t0 == NONE:
+            self.lost_t0 = t_ms
+        elif learning and t_ms - self.lost_t0 >= self.timeout_ms:
+            # The turn did not find the line: nothing is learned of a state without it.
+            self.lost_t0 = NONE
+            return self._send_home(t_ms)
+        return self._drive(t_ms, self.line_side, Source.RANDOM)
 
     def on_teach(self, t_ms: int, adc: Sequence[int], action: int) -> Drive:
         """Teacher mode: the teacher's action is a (+)example and is driven."""
@@ -273,6 +306,8 @@ class Learner:
         invalid = self.invalid_bits(s)
         moves = self.lost_moves if s == LINE_LOST and self.lost_moves else self.moves
         valid = [a for a in moves if not invalid & action_bit(a)] or list(moves)
+        if self.eager and Action.F in valid and self.target(s):
+            return Action.F
         return valid[self.rng.below(len(valid))]
 
     def target(self, s: int) -> bool:
@@ -290,6 +325,9 @@ class Learner:
     def _rule5(self, t_ms: int) -> Drive:
         self._store(Sign.NEG, make_word(self.hold_s, self.hold_action), 5, t_ms)
         self._clear_hold()
+        return self._send_home(t_ms)
+
+    def _send_home(self, t_ms: int) -> Drive:
         self.waiting_home = True
         self.homes += 1
         self.emit(Home(t_ms, HomeReason.TIMEOUT))

@@ -30,9 +30,11 @@ FRAME_TX_SCRATCH = MAX_BODY_SIZE
 CONFIG_COPY = IMAGE_SIZE
 #: Bytes per stored DJSM word (12 bits used).
 WORD_BYTES = 2
-#: Learner state: pending example (word 2, t0 4), hold action 1, last S 1, start of the
-#: approach from home 4 (variant approach), the last nearest-rule answer (S 1, action 1),
-#: flags 1 (mode, waiting for home, approaching, tables changed since that answer).
+#: Learner state: pending example (word 2, t0 4), hold action 1, last S 1, when the line
+#: was lost 4 (the approach from home, variant approach, or the lost state, variant
+#: recover: never both at once), the last nearest-rule answer (S 1, action 1), flags 1
+#: (mode, waiting for home, approaching, tables changed since that answer, the side where
+#: the line was last seen).
 LEARNER_STATE = 16
 #: Sensor hysteresis state: one "sees" flag per sensor.
 SENSOR_STATE = 4

@@ -41,6 +41,14 @@ class Features:
     #: (or the timeout), classifying nothing: the way from home to the line is not the
     #: task, and a lost state learned there is not the lost state on the track.
     approach: bool = False
+    #: No sensor sees the line: not a state to learn but a reflex.  The robot turns to the
+    #: side where the line was last seen (an outer sensor before an inner one) and
+    #: classifies nothing; lost for the whole timeout while learning, it is sent home.
+    #: The word has no room for that memory (DESIGN section 4), so the firmware keeps it.
+    recover: bool = False
+    #: An unknown state on the target tries F before a turn: of the moves that keep the
+    #: target, the one that makes progress is learned first.
+    eager: bool = False
 
 
 FORWARD_MOVES = (Action.F, Action.L, Action.R)
@@ -97,5 +105,22 @@ FEATURES: dict[int, Features] = {
     Variant.RETREAT_CLOSED_BAN_GOAL_PATIENT_APPROACH_ANALOGY: Features(
         moves=FORWARD_MOVES, lost_moves=ALL_MOVES, ban=True, closed=True, keep_goal=True, approach=True,
         analogy="work", patient=True
+    ),
+    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_RECOVER: Features(
+        moves=FORWARD_MOVES, strict=True, ban=True, closed=True, keep_goal=True, approach=True, recover=True
+    ),
+    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER: Features(
+        moves=FORWARD_MOVES, strict=True, ban=True, closed=True, keep_goal=True, approach=True, analogy="work",
+        recover=True
+    ),
+    Variant.FORWARD_CLOSED_BAN_GOAL_APPROACH_RECOVER: Features(
+        moves=FORWARD_MOVES, ban=True, closed=True, keep_goal=True, approach=True, recover=True
+    ),
+    Variant.FORWARD_CLOSED_BAN_GOAL_APPROACH_ANALOGY_RECOVER: Features(
+        moves=FORWARD_MOVES, ban=True, closed=True, keep_goal=True, approach=True, analogy="work", recover=True
+    ),
+    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_EAGER: Features(
+        moves=FORWARD_MOVES, strict=True, ban=True, closed=True, keep_goal=True, approach=True, analogy="work",
+        recover=True, eager=True
     ),
 }

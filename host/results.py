@@ -35,12 +35,19 @@ ABLATION = ("paper", "forward", "ban", "closed", "goal", "strict", "forward_ban"
             "forward_closed_ban_goal", "forward_strict_ban_goal", "retreat", "retreat_closed_ban_goal",
             "forward_closed_ban_goal_patient", "forward_closed_ban_goal_analogy",
             "forward_closed_ban_goal_analogy_always", "forward_closed_ban_goal_approach_analogy",
-            "forward_closed_strict_ban_goal_analogy")
+            "forward_closed_strict_ban_goal_analogy", "forward_closed_ban_goal_approach_recover",
+            "forward_closed_strict_ban_goal_approach_recover", "forward_closed_ban_goal_approach_analogy_recover",
+            "forward_closed_strict_ban_goal_approach_analogy_recover",
+            "forward_closed_strict_ban_goal_approach_analogy_recover_eager")
 
 #: Ideas for the lost state, measured where it matters: after the 90° corners.
 LOST_IDEAS = ("forward_closed_ban_goal", "forward_closed_strict_ban_goal_analogy", "retreat_closed_ban_goal",
               "retreat_closed_ban_goal_approach", "retreat_closed_strict_ban_goal_approach",
-              "retreat_closed_ban_goal_approach_analogy", "retreat_closed_ban_goal_patient_approach_analogy")
+              "retreat_closed_ban_goal_approach_analogy", "retreat_closed_ban_goal_patient_approach_analogy",
+              "forward_closed_ban_goal_approach_recover", "forward_closed_strict_ban_goal_approach_recover",
+              "forward_closed_ban_goal_approach_analogy_recover",
+              "forward_closed_strict_ban_goal_approach_analogy_recover",
+              "forward_closed_strict_ban_goal_approach_analogy_recover_eager")
 
 Log = Callable[[str], None]
 
@@ -287,7 +294,7 @@ class Plan:
             "reproduction": Study("reproduction", ("paper",), PAPER_TARGETS, self.tracks, self.seeds),
             "recommended": Study("recommended", (self.recommended,), PAPER_TARGETS, self.tracks, self.seeds),
             "ablation": Study("ablation", self.ablation, PAPER_TARGETS, first, self.ablation_seeds),
-            "lost": Study("lost", self.lost_ideas, PAPER_TARGETS[:1], (self.lost_track,), self.ablation_seeds),
+            "lost": Study("lost", self.lost_ideas, PAPER_TARGETS, (self.lost_track,), self.ablation_seeds),
             "generalisation": Study("generalisation", (self.recommended,), self.new_targets + PAPER_TARGETS[:1],
                                     self.new_tracks + first, self.ablation_seeds),
             "teacher": Study("teacher", ("paper",), PAPER_TARGETS[:1], self.tracks, self.teacher_seeds,
@@ -327,8 +334,10 @@ def readme_learning(plan: Plan, runs: dict[str, list[dict[str, Any]]]) -> str:
     ]
     if gen:
         rates = [g["good_rate"] * 100 for g in gen]
+        spread = f"{min(rates):.0f}%" if min(rates) == max(rates) else f"{min(rates):.0f}% to {max(rates):.0f}%"
         lines.append(f"* On the tracks and targets the project was never tuned on, `{plan.recommended}` is good in "
-                     f"{min(rates):.0f}% to {max(rates):.0f}% of runs ({len(gen)} target and track pairs).")
+                     f"{spread} of runs ({len(gen)} target and track pairs, "
+                     f"{sum(g['runs'] for g in gen)} runs).")
     return "\n".join(lines)
 
 

@@ -203,3 +203,56 @@ def test_analogy_answers_afresh_whenever_a_base_changes() -> None:
     assert learner.on_sensors(40, state).action == Action.R
     pos.remove_at(1)
     assert learner.on_sensors(50, state).action == Action.L
+
+
+RECOVER = Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER
+
+
+def test_recover_turns_to_the_side_where_the_line_was_last_seen_learning_nothing() -> None:
+    learner, out = make(RECOVER, timeout_ms=300)
+    learner.set_mode(Mode.WORK, 0)
+    for sees, side in (((1, 0, 0, 0), Action.L), ((0, 0, 0, 1), Action.R), ((0, 1, 0, 0), Action.L),
+                       ((0, 0, 1, 0), Action.R), ((1, 1, 1, 1), Action.R), ((1, 0, 0, 1), Action.R)):
+        learner.on_sensors(10, adc(*sees))
+        unknown = learner.unknown_states
+        for t in range(20, 2000, 10):  # work mode: lost for any time, the turn goes on
+            d = learner.on_sensors(t, adc(0, 0, 0, 0))
+            assert (d.action, d.source) == (side, Source.RANDOM), sees
+        assert learner.unknown_states == unknown, "the lost state is not a state to learn"
+        learner.set_mode(Mode.WORK, 0)
+    # An outer sensor outranks an inner one: the line is further out that way.
+    learner.on_sensors(10, adc(0, 1, 0, 1))
+    assert learner.on_sensors(20, adc(0, 0, 0, 0)).action == Action.R
+    assert not _examples(out)
+
+
+def test_recover_sends_home_only_while_learning_and_only_at_the_timeout() -> None:
+    learner, out = make(RECOVER, timeout_ms=300)
+    learner.on_sensors(0, adc(0, 1, 0, 0))  # the line: the approach is over, a draw is held
+    sources = [learner.on_sensors(t, adc(0, 0, 0, 0)).source for t in range(10, 300, 10)]
+    assert Source.WAITING_HOME not in sources and not any(isinstance(m, Home) for m in out)
+    assert learner.on_sensors(320, adc(0, 0, 0, 0)).source == Source.WAITING_HOME
+    assert sum(isinstance(m, Home) for m in out) == 1 and learner.homes == 1
+    # What the held draw did (the line lost from sensor 2) is judged; the lost state is not.
+    assert [(e.sign, e.word >> 4) for e in _examples(out)] == [(Sign.NEG, sensor_vector((False, True, False, False)))]
+    learner.homed()
+    assert learner.on_sensors(400, adc(0, 0, 0, 0)).action == Action.F, "from home: the approach again"
+    # Without the switch the lost state is a draw like any other.
+    learner, _ = make(Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_ANALOGY, timeout_ms=300)
+    learner.on_sensors(0, adc(0, 0, 0, 0))
+    assert learner.unknown_states == 1
+
+
+def test_eager_tries_forward_first_on_the_target_only() -> None:
+    eager = Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_EAGER
+    on, off = sensor_vector((False, True, False, False)), sensor_vector((False, False, True, False))
+    on_draws, off_draws, plain = set(), set(), set()
+    for seed in range(1, 100):
+        learner, _ = make(eager, seed=seed, target="P2")
+        on_draws.add(learner.draw(on))
+        off_draws.add(learner.draw(off))
+        plain.add(make(RECOVER, seed=seed, target="P2")[0].draw(on))
+    assert on_draws == {Action.F} and len(off_draws) > 1 and len(plain) > 1
+    learner, _ = make(eager, seed=3, target="P2")
+    learner.kb.hypotheses(Sign.NEG).append(make_word(on, Action.F))  # F lost the target here before
+    assert learner.draw(on) != Action.F
