@@ -195,13 +195,14 @@ class Learner:
     def _note_side(self, s: int) -> None:
         """Variant ``recover``: remember on which side of the robot the line is."""
         self.lost_t0 = NONE
-        seen = seen_mask(s)
-        s1, s2, s3, s4 = (bool(seen & (1 << k)) for k in range(4))
+        seen = seen_mask(s)  # bit k-1: sensor k
+        outer, inner = seen & 0b1001, seen & 0b0110
         # An outer sensor says more than an inner one: the line is further that way.
-        if s1 != s4:
-            self.line_side = Action.L if s1 else Action.R
-        elif s2 != s3:
-            self.line_side = Action.L if s2 else Action.R
+        # Both or neither of a pair seeing says nothing of the side.
+        if outer in (0b0001, 0b1000):
+            self.line_side = Action.L if outer == 0b0001 else Action.R
+        elif inner in (0b0010, 0b0100):
+            self.line_side = Action.L if inner == 0b0010 else Action.R
 
     def _recover(self, t_ms: int, learning: bool) -> Drive:
         """Variant ``recover``: lost, turn towards the line; learning, home after the timeout."""

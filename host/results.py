@@ -30,24 +30,24 @@ NEW_TARGETS = ("P3", "P2 OR P3", "P1 OR P2")
 #: Track files the project was never tuned on, shipped with the results.
 NEW_TRACKS = ("docs/results/tracks/hairpin.json", "docs/results/tracks/kidney.json")
 
+#: The lost state as a reflex, with the ideas it combines with (both tables show them).
+RECOVER_IDEAS = ("forward_closed_ban_goal_approach_recover", "forward_closed_strict_ban_goal_approach_recover",
+                 "forward_closed_ban_goal_approach_analogy_recover",
+                 "forward_closed_strict_ban_goal_approach_analogy_recover",
+                 "forward_closed_strict_ban_goal_approach_analogy_recover_eager")
+
 #: Each idea alone and the combinations worth showing (docs/djsm.md, Variants).
 ABLATION = ("paper", "forward", "ban", "closed", "goal", "strict", "forward_ban", "forward_closed_ban",
             "forward_closed_ban_goal", "forward_strict_ban_goal", "retreat", "retreat_closed_ban_goal",
             "forward_closed_ban_goal_patient", "forward_closed_ban_goal_analogy",
             "forward_closed_ban_goal_analogy_always", "forward_closed_ban_goal_approach_analogy",
-            "forward_closed_strict_ban_goal_analogy", "forward_closed_ban_goal_approach_recover",
-            "forward_closed_strict_ban_goal_approach_recover", "forward_closed_ban_goal_approach_analogy_recover",
-            "forward_closed_strict_ban_goal_approach_analogy_recover",
-            "forward_closed_strict_ban_goal_approach_analogy_recover_eager")
+            "forward_closed_strict_ban_goal_analogy", *RECOVER_IDEAS)
 
 #: Ideas for the lost state, measured where it matters: after the 90° corners.
 LOST_IDEAS = ("forward_closed_ban_goal", "forward_closed_strict_ban_goal_analogy", "retreat_closed_ban_goal",
               "retreat_closed_ban_goal_approach", "retreat_closed_strict_ban_goal_approach",
               "retreat_closed_ban_goal_approach_analogy", "retreat_closed_ban_goal_patient_approach_analogy",
-              "forward_closed_ban_goal_approach_recover", "forward_closed_strict_ban_goal_approach_recover",
-              "forward_closed_ban_goal_approach_analogy_recover",
-              "forward_closed_strict_ban_goal_approach_analogy_recover",
-              "forward_closed_strict_ban_goal_approach_analogy_recover_eager")
+              *RECOVER_IDEAS)
 
 Log = Callable[[str], None]
 
