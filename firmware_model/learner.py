@@ -19,7 +19,7 @@ run is decided by its frames alone.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 
 from protocol import (
     Action,
@@ -77,6 +77,13 @@ class Learner:
         self.approach = features.approach
         self.recover = features.recover
         self.eager = features.eager
+        self.cases = features.cases
+        self.untried = features.untried
+        self.neg_cases = features.neg_cases
+        self.wide_side = features.wide_side
+        self.crossing = features.crossing
+        #: Variant crossing: which sensors saw the line at the last tick (0: none).
+        self.last_seen = 0
         #: Variant recover: the turn towards where the line was last seen.
         self.line_side = Action.R
         self.mode = int(config.boot_mode)
@@ -84,7 +91,7 @@ class Learner:
         #: When the robot lost sight of the line: the start of the approach from home, or
         #: (variant recover) of the lost state; NONE while a sensor sees the line.
         self.lost_t0 = NONE
-        self._nearest_key: tuple[int, int, int] | None = None
+        self._nearest_key: tuple[int, int, int, int, int] | None = None
         self._nearest_action = 0
         self.unknown_states = 0
         self.homes = 0
@@ -103,6 +110,7 @@ class Learner:
         self.approaching = self.approach and mode == Mode.LEARN_RL
         self.lost_t0 = NONE
         self.line_side = Action.R  # each start of work mode knows only what it sees
+        self.last_seen = 0
         self.waiting_home = False
         self.emit(Event(t_ms, EventKind.MODE, 0, mode, 0))
 
@@ -112,6 +120,7 @@ class Learner:
         self._clear_hold()
         self.approaching = self.approach
         self.lost_t0 = NONE
+        self.last_seen = 0
 
     def _clear_hold(self) -> None:
         self.hold_s = NONE
@@ -133,6 +142,8 @@ class Learner:
         learning = mode == Mode.LEARN_RL
         if self.recover and s != LINE_LOST:
             self._note_side(s)
+        elif self.crossing:
+            self.last_seen = 0
         if learning and self.approaching:
             if self.lost_t0 == NONE:
                 self.lost_t0 = t_ms
@@ -196,6 +207,15 @@ class Learner:
         """Variant ``recover``: remember on which side of the robot the line is."""
         self.lost_t0 = NONE
         seen = seen_mask(s)  # bit k-1: sensor k
+        if self.crossing:
+            before, self.last_seen = self.last_seen, seen
+            if seen == 0b1111 and before and _popcount(before) <= 2:
+                # A 2 cm line covers two sensors at most: one that covers all four is a
+                # segment reaching out from where the line was, to the other side.
+                self.line_side = Action.L if self.line_side == Action.R else Action.R
+                return
+        if self.wide_side and seen & (seen - 1) == 0:
+            return  # one sensor alone may be the edge of a line the row has crossed
         outer, inner = seen & 0b1001, seen & 0b0110
         # An outer sensor says more than an inner one: the line is further that way.
         # Both or neither of a pair seeing says nothing of the side.
@@ -265,10 +285,13 @@ class Learner:
     def nearest(self, s: int) -> int:
         """The action of the (+)hypothesis with the fewest sensor literals that S
         contradicts (ties to the oldest), skipping actions S makes invalid unless every
-        move is; 0 if P(+) has no hypothesis."""
+        move is; 0 if P(+) has no hypothesis (variant ``cases``: none answering, the
+        nearest (+)example stands in)."""
         # A robot in work mode sits in one uncovered state for many ticks, and nothing
         # changes the bases there: the last answer stands while S and the tables do.
-        key = (s, self.kb.hypotheses(Sign.POS).stamp, self.kb.hypotheses(Sign.NEG).stamp)
+        kb = self.kb
+        key = (s, kb.hypotheses(Sign.POS).stamp, kb.hypotheses(Sign.NEG).stamp, kb.examples(Sign.POS).stamp,
+               kb.examples(Sign.NEG).stamp)
         if key != self._nearest_key:
             self._nearest_key, self._nearest_action = key, self._nearest(s)
         return self._nearest_action
@@ -277,9 +300,16 @@ class Learner:
         invalid = self.invalid_bits(s)
         if all(invalid & action_bit(a) for a in self.moves):
             invalid = 0  # (-)knowledge that rules out everything says nothing here
+        action = self._nearest_in(self.kb.hypotheses(Sign.POS), s, invalid)
+        if not action and self.cases:
+            action = self._nearest_in(self.kb.examples(Sign.POS), s, invalid)
+        return action
+
+    @staticmethod
+    def _nearest_in(words: Iterable[int], s: int, invalid: int) -> int:
         best_action = 0
         best_distance = 99
-        for h in self.kb.hypotheses(Sign.POS):
+        for h in words:
             action = word_action(h)
             if invalid & action_bit(action):
                 continue
@@ -296,20 +326,39 @@ class Learner:
             hs = (h >> C_BITS) & S_MASK
             if hs & s == hs:
                 bits |= h & C_MASK
+        if self.neg_cases:
+            for w in self.kb.examples(Sign.NEG):
+                if (w >> C_BITS) & S_MASK == s:
+                    bits |= w & C_MASK
         return bits
 
     def draw(self, s: int) -> int:
         """A uniformly random valid move for an unknown state.
 
         When every move is invalid the paper is silent; all four are drawn from then,
-        so learning can go on (documented in docs/djsm.md).
+        so learning can go on (documented in docs/djsm.md).  Variant ``untried``: while
+        learning, the moves with no example in exactly S come first.
         """
-        invalid = self.invalid_bits(s)
         moves = self.lost_moves if s == LINE_LOST and self.lost_moves else self.moves
+        if self.untried and self.mode == Mode.LEARN_RL:
+            tried = self._tried_bits(s)
+            fresh = [a for a in moves if not tried & action_bit(a)]
+            if fresh:
+                return fresh[self.rng.below(len(fresh))]
+        invalid = self.invalid_bits(s)
         valid = [a for a in moves if not invalid & action_bit(a)] or list(moves)
         if self.eager and Action.F in valid and self.target(s):
             return Action.F
         return valid[self.rng.below(len(valid))]
+
+    def _tried_bits(self, s: int) -> int:
+        """C bits of the examples of either sign stored for exactly S."""
+        bits = 0
+        for sign in (Sign.POS, Sign.NEG):
+            for w in self.kb.examples(sign):
+                if (w >> C_BITS) & S_MASK == s:
+                    bits |= w & C_MASK
+        return bits
 
     def target(self, s: int) -> bool:
         return bool((self.truth_table >> seen_mask(s)) & 1)

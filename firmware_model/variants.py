@@ -49,6 +49,22 @@ class Features:
     #: An unknown state on the target tries F before a turn: of the moves that keep the
     #: target, the one that makes progress is learned first.
     eager: bool = False
+    #: With ``analogy``: when no (+)hypothesis gives a valid action, the nearest
+    #: (+)example does (the ban can retract every general rule while the cases remain).
+    cases: bool = False
+    #: A draw first takes a move never tried in exactly this state (no example of either
+    #: sign), invalid or not: a (-)hypothesis too general for the state is put to the test
+    #: and, under the ban, retracted, instead of keeping the move from ever being tried.
+    untried: bool = False
+    #: An exact (-)example makes its move invalid in its state, as a (-)hypothesis does.
+    neg_cases: bool = False
+    #: With ``recover``: the side is read only while two or more sensors see the line.
+    #: A sensor at the edge of a crossing line stays on longest (hysteresis), so a lone
+    #: sensor's "last seen" after a 90° corner points to the wrong side.
+    wide_side: bool = False
+    #: With ``recover``: all four sensors seeing, right after at most two did, is a line
+    #: crossing the whole row from where it was: the line turns to the other side.
+    crossing: bool = False
 
 
 FORWARD_MOVES = (Action.F, Action.L, Action.R)
@@ -122,5 +138,29 @@ FEATURES: dict[int, Features] = {
     Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_EAGER: Features(
         moves=FORWARD_MOVES, strict=True, ban=True, closed=True, keep_goal=True, approach=True, analogy="work",
         recover=True, eager=True
+    ),
+    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES: Features(
+        moves=FORWARD_MOVES, strict=True, ban=True, closed=True, keep_goal=True, approach=True, analogy="work",
+        recover=True, cases=True
+    ),
+    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_UNTRIED: Features(
+        moves=FORWARD_MOVES, strict=True, ban=True, closed=True, keep_goal=True, approach=True, analogy="work",
+        recover=True, untried=True
+    ),
+    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED: Features(
+        moves=FORWARD_MOVES, strict=True, ban=True, closed=True, keep_goal=True, approach=True, analogy="work",
+        recover=True, cases=True, untried=True
+    ),
+    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED_NEGCASES: Features(
+        moves=FORWARD_MOVES, strict=True, ban=True, closed=True, keep_goal=True, approach=True, analogy="work",
+        recover=True, cases=True, untried=True, neg_cases=True
+    ),
+    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED_WIDE: Features(
+        moves=FORWARD_MOVES, strict=True, ban=True, closed=True, keep_goal=True, approach=True, analogy="work",
+        recover=True, cases=True, untried=True, wide_side=True
+    ),
+    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED_WIDE_CROSSING: Features(
+        moves=FORWARD_MOVES, strict=True, ban=True, closed=True, keep_goal=True, approach=True, analogy="work",
+        recover=True, cases=True, untried=True, wide_side=True, crossing=True
     ),
 }

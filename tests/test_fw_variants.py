@@ -6,7 +6,7 @@ from firmware_model.knowledge import KnowledgeBase
 from firmware_model.learner import Learner
 from firmware_model.variants import FEATURES
 from protocol import Action, Event, EventKind, FirmwareConfig, Home, Message, Mode, Sign, Source, Variant
-from protocol.words import make_word, sensor_vector
+from protocol.words import action_bit, make_word, sensor_vector
 
 DARK, LIGHT = 900, 100
 
@@ -256,3 +256,90 @@ def test_eager_tries_forward_first_on_the_target_only() -> None:
     learner, _ = make(eager, seed=3, target="P2")
     learner.kb.hypotheses(Sign.NEG).append(make_word(on, Action.F))  # F lost the target here before
     assert learner.draw(on) != Action.F
+
+
+CASES = Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES
+UNTRIED = Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_UNTRIED
+NEG_CASES = Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED_NEGCASES
+
+
+def test_cases_acts_by_the_nearest_positive_example_only_when_no_hypothesis_answers() -> None:
+    state = adc(0, 1, 1, 0)
+    for variant, expected in ((RECOVER, Source.RANDOM), (CASES, Source.HYPOTHESIS)):
+        learner, _ = make(variant)
+        learner.kb.examples(Sign.POS).append(make_word(sensor_vector((False, True, False, False)), Action.L))
+        learner.set_mode(Mode.WORK, 0)
+        d = learner.on_sensors(10, state)
+        assert d.source == expected, variant
+        if expected == Source.HYPOTHESIS:
+            assert d.action == Action.L  # one literal off "only sensor 2 sees: L"
+    learner, _ = make(CASES)
+    learner.kb.examples(Sign.POS).append(make_word(sensor_vector((False, True, False, False)), Action.L))
+    learner.kb.hypotheses(Sign.POS).append(make_word(0b01010101, Action.R))  # all four see: R (two off)
+    learner.set_mode(Mode.WORK, 0)
+    assert learner.on_sensors(10, state).action == Action.R, "a hypothesis, however far, goes before a case"
+
+
+def test_untried_draws_a_move_never_tried_in_exactly_this_state_first() -> None:
+    s = sensor_vector((False, True, False, False))
+    for seed in range(1, 40):
+        learner, _ = make(UNTRIED, seed=seed, target="P2")
+        learner.kb.examples(Sign.POS).append(make_word(s, Action.F))
+        learner.kb.examples(Sign.NEG).append(make_word(s, Action.L))
+        learner.kb.examples(Sign.POS).append(make_word(sensor_vector((True, True, False, False)), Action.R))
+        learner.kb.hypotheses(Sign.NEG).append(make_word(0b00010000, Action.R))  # R invalid where sensor 2 sees
+        assert learner.draw(s) == Action.R, "the only move never tried here, though a (-)hypothesis bans it"
+        learner.kb.examples(Sign.NEG).append(make_word(s, Action.R))
+        assert learner.draw(s) in (Action.F, Action.L), "all tried: the paper's draw among the valid moves"
+    learner, _ = make(UNTRIED, seed=5, target="P2")
+    learner.kb.hypotheses(Sign.NEG).append(make_word(0b00010000, Action.R))
+    learner.set_mode(Mode.WORK, 0)
+    assert {learner.draw(s) for _ in range(30)} == {Action.F, Action.L}, "work mode learns nothing: no trying"
+
+
+def test_neg_cases_makes_the_move_of_an_exact_negative_example_invalid() -> None:
+    s = sensor_vector((True, False, False, False))
+    near = sensor_vector((True, True, False, False))
+    for variant, invalid in ((RECOVER, 0), (NEG_CASES, action_bit(Action.F))):
+        learner, _ = make(variant)
+        learner.kb.examples(Sign.NEG).append(make_word(s, Action.F))
+        assert learner.invalid_bits(s) == invalid, variant
+        assert learner.invalid_bits(near) == 0, "only in exactly that state"
+
+
+def test_wide_side_reads_the_side_only_while_two_or_more_sensors_see() -> None:
+    wide = Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED_WIDE
+    # A 90° corner to the right: sensors 2-4 cross the line, sensor 1 at its edge goes dark last.
+    corner = ((0, 1, 1, 1), (1, 1, 1, 1), (1, 0, 0, 0))
+    for variant, side in ((RECOVER, Action.L), (wide, Action.R)):
+        learner, _ = make(variant)
+        learner.set_mode(Mode.WORK, 0)
+        for t, sees in enumerate(corner):
+            learner.on_sensors(10 * t, adc(*sees))
+        assert learner.on_sensors(100, adc(0, 0, 0, 0)).action == side, variant
+    learner, _ = make(wide)
+    learner.set_mode(Mode.WORK, 0)
+    for t, sees in enumerate(((0, 1, 1, 0), (1, 1, 0, 0), (1, 0, 0, 0))):  # the line leaves on the left
+        learner.on_sensors(10 * t, adc(*sees))
+    assert learner.on_sensors(100, adc(0, 0, 0, 0)).action == Action.L
+
+
+def test_crossing_reads_all_four_after_a_narrow_line_as_a_turn_to_the_other_side() -> None:
+    wide = Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED_WIDE
+    crossing = Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED_WIDE_CROSSING
+    # The line runs under sensors 3-4, then a segment to the left crosses the whole row.
+    left_turn = ((0, 0, 1, 1), (0, 0, 0, 1), (1, 1, 1, 1), (1, 1, 1, 1), (0, 1, 1, 0))
+    # Sensors 2-4 already saw the segment to the right before sensor 1 touched its end.
+    right_turn = ((0, 1, 1, 0), (0, 1, 1, 1), (1, 1, 1, 1), (0, 1, 1, 0))
+    for variant, sides in ((wide, (Action.R, Action.R)), (crossing, (Action.L, Action.R))):
+        for pattern, side in zip((left_turn, right_turn), sides):
+            learner, _ = make(variant)
+            learner.set_mode(Mode.WORK, 0)
+            for t, sees in enumerate(pattern):
+                learner.on_sensors(10 * t, adc(*sees))
+            assert learner.on_sensors(100, adc(0, 0, 0, 0)).action == side, (variant, pattern)
+    learner, _ = make(crossing)
+    learner.set_mode(Mode.WORK, 0)
+    for t, sees in enumerate(((0, 0, 1, 1), (0, 0, 0, 0), (1, 1, 1, 1))):  # found again after being lost
+        learner.on_sensors(10 * t, adc(*sees))
+    assert learner.on_sensors(100, adc(0, 0, 0, 0)).action == Action.R, "no narrow line just before: no turn"
