@@ -327,9 +327,7 @@ class Learner:
             if hs & s == hs:
                 bits |= h & C_MASK
         if self.neg_cases:
-            for w in self.kb.examples(Sign.NEG):
-                if (w >> C_BITS) & S_MASK == s:
-                    bits |= w & C_MASK
+            bits |= self._exact_bits(Sign.NEG, s)
         return bits
 
     def draw(self, s: int) -> int:
@@ -341,7 +339,7 @@ class Learner:
         """
         moves = self.lost_moves if s == LINE_LOST and self.lost_moves else self.moves
         if self.untried and self.mode == Mode.LEARN_RL:
-            tried = self._tried_bits(s)
+            tried = self._exact_bits(Sign.POS, s) | self._exact_bits(Sign.NEG, s)
             fresh = [a for a in moves if not tried & action_bit(a)]
             if fresh:
                 return fresh[self.rng.below(len(fresh))]
@@ -351,13 +349,12 @@ class Learner:
             return Action.F
         return valid[self.rng.below(len(valid))]
 
-    def _tried_bits(self, s: int) -> int:
-        """C bits of the examples of either sign stored for exactly S."""
+    def _exact_bits(self, sign: int, s: int) -> int:
+        """C bits of the ``sign`` examples stored for exactly S."""
         bits = 0
-        for sign in (Sign.POS, Sign.NEG):
-            for w in self.kb.examples(sign):
-                if (w >> C_BITS) & S_MASK == s:
-                    bits |= w & C_MASK
+        for w in self.kb.examples(sign):
+            if (w >> C_BITS) & S_MASK == s:
+                bits |= w & C_MASK
         return bits
 
     def target(self, s: int) -> bool:
