@@ -70,6 +70,18 @@ class Features:
 FORWARD_MOVES = (Action.F, Action.L, Action.R)
 ALL_MOVES = (Action.F, Action.B, Action.L, Action.R)
 
+#: The lost state as a reflex on top of the strict, closed, banned, analogical learner:
+#: the base every later idea is measured against, one switch at a time.
+ANALOGY_RECOVER = Features(
+    moves=FORWARD_MOVES, strict=True, ban=True, closed=True, keep_goal=True, approach=True, analogy="work",
+    recover=True
+)
+
+
+def _with(**switches: bool) -> Features:
+    return dataclasses.replace(ANALOGY_RECOVER, **switches)
+
+
 FEATURES: dict[int, Features] = {
     Variant.PAPER: Features(),
     Variant.FORWARD: Features(moves=FORWARD_MOVES),
@@ -125,42 +137,24 @@ FEATURES: dict[int, Features] = {
     Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_RECOVER: Features(
         moves=FORWARD_MOVES, strict=True, ban=True, closed=True, keep_goal=True, approach=True, recover=True
     ),
-    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER: Features(
-        moves=FORWARD_MOVES, strict=True, ban=True, closed=True, keep_goal=True, approach=True, analogy="work",
-        recover=True
-    ),
+    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER: ANALOGY_RECOVER,
     Variant.FORWARD_CLOSED_BAN_GOAL_APPROACH_RECOVER: Features(
         moves=FORWARD_MOVES, ban=True, closed=True, keep_goal=True, approach=True, recover=True
     ),
     Variant.FORWARD_CLOSED_BAN_GOAL_APPROACH_ANALOGY_RECOVER: Features(
         moves=FORWARD_MOVES, ban=True, closed=True, keep_goal=True, approach=True, analogy="work", recover=True
     ),
-    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_EAGER: Features(
-        moves=FORWARD_MOVES, strict=True, ban=True, closed=True, keep_goal=True, approach=True, analogy="work",
-        recover=True, eager=True
+    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_EAGER: _with(eager=True),
+    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES: _with(cases=True),
+    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_UNTRIED: _with(untried=True),
+    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED: _with(cases=True, untried=True),
+    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED_NEGCASES: _with(
+        cases=True, untried=True, neg_cases=True
     ),
-    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES: Features(
-        moves=FORWARD_MOVES, strict=True, ban=True, closed=True, keep_goal=True, approach=True, analogy="work",
-        recover=True, cases=True
+    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED_WIDE: _with(
+        cases=True, untried=True, wide_side=True
     ),
-    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_UNTRIED: Features(
-        moves=FORWARD_MOVES, strict=True, ban=True, closed=True, keep_goal=True, approach=True, analogy="work",
-        recover=True, untried=True
-    ),
-    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED: Features(
-        moves=FORWARD_MOVES, strict=True, ban=True, closed=True, keep_goal=True, approach=True, analogy="work",
-        recover=True, cases=True, untried=True
-    ),
-    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED_NEGCASES: Features(
-        moves=FORWARD_MOVES, strict=True, ban=True, closed=True, keep_goal=True, approach=True, analogy="work",
-        recover=True, cases=True, untried=True, neg_cases=True
-    ),
-    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED_WIDE: Features(
-        moves=FORWARD_MOVES, strict=True, ban=True, closed=True, keep_goal=True, approach=True, analogy="work",
-        recover=True, cases=True, untried=True, wide_side=True
-    ),
-    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED_WIDE_CROSSING: Features(
-        moves=FORWARD_MOVES, strict=True, ban=True, closed=True, keep_goal=True, approach=True, analogy="work",
-        recover=True, cases=True, untried=True, wide_side=True, crossing=True
+    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED_WIDE_CROSSING: _with(
+        cases=True, untried=True, wide_side=True, crossing=True
     ),
 }
