@@ -50,8 +50,45 @@ NONE = -1
 LINE_LOST = sensor_vector((False, False, False, False))
 
 
+#: Variant crossing_hold: a loss of sight up to this long keeps the last pattern seen.
+#: An edge sensor flickers on and off while the robot follows the line's edge; the
+#: robot (about 0.15 m/s) covers 1.5 cm, less than the line's width, in this time.
+CROSSING_GAP_MS = 100
+# Variant crossing_hold: the bits of the "last S" byte above the four seen bits.
+_SEEN_BITS = 0b1111
+_SIDE_HELD = 0x10  # the side came from a crossing and is held until the row is off it
+_GREW_L = 0x20  # the line grew from at most two sensors to three, on the left
+_GREW_R = 0x40  # ... on the right
+
+
 def _popcount(x: int) -> int:
     return bin(x).count("1")
+
+
+def _other(side: int) -> int:
+    return Action.L if side == Action.R else Action.R
+
+
+def _grown_side(before: int, seen: int) -> int:
+    """L or R when every sensor newly seeing is on that side of those that saw, else 0."""
+    new = seen & ~before
+    if new < (before & -before):
+        return Action.L  # bit k-1 is sensor k, and sensor 1 is leftmost
+    if new & ((1 << before.bit_length()) - 1) == 0:
+        return Action.R
+    return 0
+
+
+def _side_of(seen: int) -> int:
+    """The side (L or R) on which a seen mask puts the line, 0 when it says nothing."""
+    outer, inner = seen & 0b1001, seen & 0b0110
+    # An outer sensor says more than an inner one: the line is further that way.
+    # Both or neither of a pair seeing says nothing of the side.
+    if outer in (0b0001, 0b1000):
+        return Action.L if outer == 0b0001 else Action.R
+    if inner in (0b0010, 0b0100):
+        return Action.L if inner == 0b0010 else Action.R
+    return 0
 
 
 class Learner:
@@ -82,7 +119,9 @@ class Learner:
         self.neg_cases = features.neg_cases
         self.wide_side = features.wide_side
         self.crossing = features.crossing
-        #: Variant crossing: which sensors saw the line at the last tick (0: none).
+        self.crossing_hold = features.crossing_hold
+        #: Variant crossing: which sensors saw the line at the last tick (0: none); with
+        #: crossing_hold, also what the crossing noted (the bits above the four).
         self.last_seen = 0
         #: Variant recover: the turn towards where the line was last seen.
         self.line_side = Action.R
@@ -142,6 +181,8 @@ class Learner:
         learning = mode == Mode.LEARN_RL
         if self.recover and s != LINE_LOST:
             self._note_side(s)
+        elif self.crossing_hold:
+            self.last_seen &= _SEEN_BITS  # a hold ends with the line lost; the last pattern stays
         elif self.crossing:
             self.last_seen = 0
         if learning and self.approaching:
@@ -205,24 +246,55 @@ class Learner:
 
     def _note_side(self, s: int) -> None:
         """Variant ``recover``: remember on which side of the robot the line is."""
+        lost_ms = self.t_ms - self.lost_t0 if self.lost_t0 != NONE else 0
         self.lost_t0 = NONE
         seen = seen_mask(s)  # bit k-1: sensor k
-        if self.crossing:
+        if self.crossing_hold:
+            if self._crossed_held(seen, lost_ms):
+                return
+        elif self.crossing:
             before, self.last_seen = self.last_seen, seen
             if seen == 0b1111 and before and _popcount(before) <= 2:
                 # A 2 cm line covers two sensors at most: one that covers all four is a
                 # segment reaching out from where the line was, to the other side.
-                self.line_side = Action.L if self.line_side == Action.R else Action.R
+                self.line_side = _other(self.line_side)
                 return
         if self.wide_side and seen & (seen - 1) == 0:
             return  # one sensor alone may be the edge of a line the row has crossed
-        outer, inner = seen & 0b1001, seen & 0b0110
-        # An outer sensor says more than an inner one: the line is further that way.
-        # Both or neither of a pair seeing says nothing of the side.
-        if outer in (0b0001, 0b1000):
-            self.line_side = Action.L if outer == 0b0001 else Action.R
-        elif inner in (0b0010, 0b0100):
-            self.line_side = Action.L if inner == 0b0010 else Action.R
+        side = _side_of(seen)
+        if side:
+            self.line_side = side
+
+    def _crossed_held(self, seen: int, lost_ms: int) -> bool:
+        """Variant ``crossing_hold``: True when a crossing segment decides the side now."""
+        before, flags = self.last_seen & _SEEN_BITS, self.last_seen & ~_SEEN_BITS
+        if lost_ms > CROSSING_GAP_MS:
+            before = 0
+        if flags & _SIDE_HELD:
+            # Leaving the segment, the row sweeps off it towards the side it came from:
+            # those patterns say nothing until one puts the line on the held side.
+            if _popcount(seen) > 2 or _side_of(seen) == _other(self.line_side):
+                self.last_seen = seen | _SIDE_HELD
+                return True
+            flags = 0
+        self.last_seen = seen
+        narrow = before != 0 and _popcount(before) <= 2
+        if seen == 0b1111 and (narrow or flags):
+            if flags:
+                self.line_side = Action.L if flags & _GREW_L else Action.R
+            else:
+                # The segment reaches out from where the line was, to the other side.
+                side = _side_of(before)
+                self.line_side = _other(side if side else self.line_side)
+            self.last_seen = seen | _SIDE_HELD
+            return True
+        if narrow and _popcount(seen) == 3:
+            # The row tilted onto the segment: the sensor that came on last is its far end,
+            # so the side the line grew on comes first.
+            grown = _grown_side(before, seen)
+            if grown:
+                self.last_seen = seen | (_GREW_L if grown == Action.L else _GREW_R)
+        return False
 
     def _recover(self, t_ms: int, learning: bool) -> Drive:
         """Variant ``recover``: lost, turn towards the line; learning, home after the timeout."""

@@ -31,7 +31,8 @@ CONFIG_COPY = IMAGE_SIZE
 #: Bytes per stored DJSM word (12 bits used).
 WORD_BYTES = 2
 #: Learner state: pending example (word 2, t0 4), hold action 1, last S 1 (variant
-#: crossing: which sensors saw the line at the last tick), when the line
+#: crossing: which sensors saw the line at the last tick in bits 0-3; crossing_hold: the
+#: side held in bit 4, the side the line grew on in bits 5-6), when the line
 #: was lost 4 (the approach from home, variant approach, or the lost state, variant
 #: recover: never both at once), the last nearest-rule answer (S 1, action 1), flags 1
 #: (mode, waiting for home, approaching, tables changed since that answer, the side where

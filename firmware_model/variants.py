@@ -65,6 +65,10 @@ class Features:
     #: With ``recover``: all four sensors seeing, right after at most two did, is a line
     #: crossing the whole row from where it was: the line turns to the other side.
     crossing: bool = False
+    #: With ``crossing``: the side a crossing gives is held while the row leaves the
+    #: segment, a row that tilted onto it (three sensors first) turns to the side the
+    #: line grew on, and a loss of sight shorter than CROSSING_GAP_MS forgets nothing.
+    crossing_hold: bool = False
 
 
 FORWARD_MOVES = (Action.F, Action.L, Action.R)
@@ -156,5 +160,8 @@ FEATURES: dict[int, Features] = {
     ),
     Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED_WIDE_CROSSING: _with(
         cases=True, untried=True, wide_side=True, crossing=True
+    ),
+    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED_WIDE_CROSSING_HOLD: _with(
+        cases=True, untried=True, wide_side=True, crossing=True, crossing_hold=True
     ),
 }

@@ -51,7 +51,7 @@ DEFAULT_MAX_TRAIN_S = 300.0
 DEFAULT_MAX_TRAIN_LAPS = 2.0
 DEFAULT_TRACK = "oval"
 #: The variant ``djsm run`` and ``djsm sweep`` use without ``--variant`` (docs/results.md).
-DEFAULT_VARIANT = "forward_closed_strict_ban_goal_approach_analogy_recover_cases_untried_wide_crossing"
+DEFAULT_VARIANT = "forward_closed_strict_ban_goal_approach_analogy_recover_cases_untried_wide_crossing_hold"
 RUN_MODES = ("rl", "teacher")
 
 TickCallback = Callable[[str, Session, Observation, Drive], None]

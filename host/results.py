@@ -40,7 +40,8 @@ RECOVER_IDEAS = ("forward_closed_ban_goal_approach_recover", "forward_closed_str
                  "forward_closed_strict_ban_goal_approach_analogy_recover_cases_untried",
                  "forward_closed_strict_ban_goal_approach_analogy_recover_cases_untried_negcases",
                  "forward_closed_strict_ban_goal_approach_analogy_recover_cases_untried_wide",
-                 "forward_closed_strict_ban_goal_approach_analogy_recover_cases_untried_wide_crossing")
+                 "forward_closed_strict_ban_goal_approach_analogy_recover_cases_untried_wide_crossing",
+                 "forward_closed_strict_ban_goal_approach_analogy_recover_cases_untried_wide_crossing_hold")
 
 #: Each idea alone and the combinations worth showing (docs/djsm.md, Variants).
 ABLATION = ("paper", "forward", "ban", "closed", "goal", "strict", "forward_ban", "forward_closed_ban",

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from firmware_model.knowledge import KnowledgeBase
-from firmware_model.learner import Learner
+from firmware_model.learner import CROSSING_GAP_MS, Learner
 from firmware_model.variants import FEATURES
 from protocol import Action, Event, EventKind, FirmwareConfig, Home, Message, Mode, Sign, Source, Variant
 from protocol.words import action_bit, make_word, sensor_vector
@@ -343,3 +343,46 @@ def test_crossing_reads_all_four_after_a_narrow_line_as_a_turn_to_the_other_side
     for t, sees in enumerate(((0, 0, 1, 1), (0, 0, 0, 0), (1, 1, 1, 1))):  # found again after being lost
         learner.on_sensors(10 * t, adc(*sees))
     assert learner.on_sensors(100, adc(0, 0, 0, 0)).action == Action.R, "no narrow line just before: no turn"
+
+
+def _side_after(variant: Variant, pattern: tuple[tuple[int, int, int, int], ...], step_ms: int = 10) -> Action:
+    """The reflex turn of a robot in work mode that saw ``pattern``, one tick each, then nothing."""
+    learner, _ = make(variant)
+    learner.set_mode(Mode.WORK, 0)
+    for t, sees in enumerate(pattern):
+        learner.on_sensors(step_ms * t, adc(*sees))
+    return learner.on_sensors(step_ms * len(pattern), adc(0, 0, 0, 0)).action
+
+
+CROSSING = Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED_WIDE_CROSSING
+HOLD = Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED_WIDE_CROSSING_HOLD
+
+
+def test_crossing_hold_keeps_the_side_while_the_row_turns_off_the_segment() -> None:
+    # The line under sensors 3-4 (side R), a segment to the left across the row; a rule turns
+    # the robot right, so the segment leaves sensor 1 first and sensors 3-4 last.
+    leaving = ((0, 0, 1, 1), (0, 0, 0, 1), (1, 1, 1, 1), (1, 1, 1, 1), (0, 1, 1, 1), (0, 0, 1, 1))
+    assert _side_after(CROSSING, leaving) == Action.R  # sensor 4, outermost, set the side back
+    assert _side_after(HOLD, leaving) == Action.L
+    # A narrow line on the held side ends the hold: what is seen after it counts again.
+    found = ((0, 0, 1, 1), (0, 0, 0, 1), (1, 1, 1, 1), (1, 1, 0, 0), (0, 0, 1, 1))
+    assert _side_after(HOLD, found) == Action.R
+    assert _side_after(HOLD, found[:4]) == Action.L
+
+
+def test_crossing_hold_turns_to_the_side_the_line_grew_on() -> None:
+    # The row tilted onto a segment to the left: sensors 2-3 came on before sensor 1.
+    left = ((0, 0, 1, 1), (0, 0, 0, 1), (0, 1, 1, 1), (1, 1, 1, 1), (0, 1, 1, 0))
+    assert _side_after(CROSSING, left) == Action.R  # three sensors are not "at most two"
+    assert _side_after(HOLD, left) == Action.L
+    # Centred on the line (side L from before), the segment to the right reached sensor 4 first.
+    right = ((1, 1, 0, 0), (0, 1, 1, 0), (0, 1, 1, 1), (1, 1, 1, 1), (0, 1, 1, 0))
+    assert _side_after(HOLD, right) == Action.R
+
+
+def test_crossing_hold_remembers_the_line_through_a_short_loss_only() -> None:
+    # One tick without the line between sensor 4 alone and all four: the loss lasts one step.
+    flicker = ((0, 0, 1, 1), (0, 0, 0, 1), (0, 0, 0, 0), (1, 1, 1, 1), (0, 1, 1, 0))
+    assert _side_after(CROSSING, flicker) == Action.R  # lost just before: no turn
+    assert _side_after(HOLD, flicker, step_ms=10) == Action.L
+    assert _side_after(HOLD, flicker, step_ms=CROSSING_GAP_MS + 10) == Action.R  # a new line
