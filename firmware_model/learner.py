@@ -289,8 +289,8 @@ class Learner:
             self.last_seen = seen | _SIDE_HELD
             return True
         if narrow and _popcount(seen) == 3:
-            # The row tilted onto the segment: the sensor that came on last is its far end,
-            # so the side the line grew on comes first.
+            # The row met the segment tilted: the sensors over it came on before the last
+            # one, so the side the line grew on is the side the segment lies on.
             grown = _grown_side(before, seen)
             if grown:
                 self.last_seen = seen | (_GREW_L if grown == Action.L else _GREW_R)
