@@ -1,8 +1,10 @@
-"""The knowledge base printed as the paper's tables (Table 1 and 2)."""
+"""The knowledge base printed as the paper's tables (Table 1 and 2), and the line of a
+run's figures that ``djsm run`` prints under it."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 from protocol.words import ACTION_HEADER, SENSOR_HEADER, format_word
 
@@ -21,3 +23,13 @@ def format_kb(positive: Sequence[int], negative: Sequence[int], result: str | No
     if result is not None:
         lines.append(f"{'result':<{LABEL_WIDTH}}{result}")
     return "\n".join(lines)
+
+
+def summary_line(result: dict[str, Any]) -> str:
+    """Training and evaluation of a ``djsm run`` result in one line (no wall time: the
+    rest is a function of the run's spec)."""
+    t, e = result["training"], result["evaluation"]
+    return (f"training: {t['sim_seconds']:.1f} s simulated, {t['laps']:.2f} laps, "
+            f"{t['examples_pos']} (+) / {t['examples_neg']} (-) examples, {t['homes']} homes"
+            f"{'' if t['complete'] else ' (stopped by the training budget, learning not complete)'}; "
+            f"evaluation: {e['starts_passed']}/{len(e['starts'])} starts passed")

@@ -21,7 +21,7 @@ from sim import BUILTIN_TRACKS
 
 from .doc_blocks import update_file
 from .experiment import DEFAULT_VARIANT, RunSpec
-from .kb_table import format_kb
+from .kb_table import format_kb, summary_line
 from .sweep import map_runs
 
 PAPER_TARGETS = ("P2", "P1 OR P2 OR P3 OR P4")
@@ -348,6 +348,25 @@ def readme_learning(plan: Plan, runs: dict[str, list[dict[str, Any]]]) -> str:
     return "\n".join(lines)
 
 
+#: The run the README shows as what ``djsm run --seed N`` prints (the default target and track).
+EXAMPLE_SEED = 3
+
+
+def readme_example(runs: dict[str, list[dict[str, Any]]]) -> str | None:
+    """The README's example block: the recommended variant's run of seed EXAMPLE_SEED,
+    P2 on the oval (what ``djsm run --seed EXAMPLE_SEED`` prints, but its wall time);
+    None when the plan has no such run."""
+    spec = RunSpec(seed=EXAMPLE_SEED)
+    run = next((r for r in runs["recommended"]
+                if (r["target"], r["track"], r["seed"]) == (spec.target, spec.track, spec.seed)), None)
+    if run is None:
+        return None
+    table = format_kb([parse_word(w) for w in run["positive"]], [parse_word(w) for w in run["negative"]],
+                      run["result"])
+    return "\n".join([f"`djsm run --seed {EXAMPLE_SEED}` prints (the run is in docs/results/runs.jsonl; "
+                      "the wall time it adds is left out):", "", "```", table, summary_line(run), "```"])
+
+
 def regenerate(out: Path, plan: Plan, jobs: int, log: Log, machine: dict[str, Any], run: bool = True,
                readme: Path | None = None) -> Path:
     """Run what the store lacks (unless ``run`` is off), then write ``out/results.md``
@@ -363,6 +382,9 @@ def regenerate(out: Path, plan: Plan, jobs: int, log: Log, machine: dict[str, An
     path.write_text(page)
     if readme is not None:
         update_file(readme, "learning", readme_learning(plan, runs))
+        example = readme_example(runs)
+        if example is not None:
+            update_file(readme, "example", example)
     return path
 
 

@@ -14,7 +14,7 @@ import pytest
 from host.bench import readme_speed
 from host.doc_blocks import read_block, replace_block, update_file
 from host.errors import UsageError
-from host.results import Plan, RunStore, readme_learning, run_study
+from host.results import Plan, RunStore, readme_example, readme_learning, run_study
 
 ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
@@ -59,6 +59,17 @@ def test_readme_learning_block_is_the_output_of_djsm_results() -> None:
     runs = {name: run_study(studies[name], store, 1, lambda _: None, run=False)
             for name in ("reproduction", "recommended", "generalisation")}
     assert block == readme_learning(plan, runs), "README is out of step with docs/results: run djsm results --readme"
+
+
+def test_readme_example_block_is_a_stored_run_of_djsm_run() -> None:
+    counts = re.findall(r"--seeds (\d+)", read_block(README.read_text(), "learning"))
+    study = Plan(seeds=int(counts[0])).studies()["recommended"]
+    store = RunStore(ROOT / "docs" / "results" / "runs.jsonl")
+    runs = {"recommended": run_study(study, store, 1, lambda _: None, run=False)}
+    example = readme_example(runs)
+    assert example is not None and "11223344 FBLR" in example
+    assert read_block(README.read_text(), "example") == example, \
+        "README is out of step with docs/results: run djsm results --readme"
 
 
 def _bench(*args: str) -> subprocess.CompletedProcess[str]:

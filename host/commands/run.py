@@ -17,7 +17,7 @@ from sim import Observation
 from ..dashboard import Dashboard
 from ..errors import HostError
 from ..experiment import TickCallback, run_experiment
-from ..kb_table import format_kb
+from ..kb_table import format_kb, summary_line
 from ..log import add_log_options, open_session_log
 from ..session import Session
 from .common import add_run_options, spec_from, write_json
@@ -88,15 +88,7 @@ def main(args: argparse.Namespace) -> int:
         log.event("result", result=result)
         print(format_kb([parse_word(w) for w in result["positive"]], [parse_word(w) for w in result["negative"]],
                         result["result"]))
-        t, e = result["training"], result["evaluation"]
-        Console().print(
-            f"training: {t['sim_seconds']:.1f} s simulated, {t['laps']:.2f} laps, "
-            f"{t['examples_pos']} (+) / {t['examples_neg']} (-) examples, {t['homes']} homes"
-            f"{'' if t['complete'] else ' (stopped by the training budget, learning not complete)'}; "
-            f"evaluation: {e['starts_passed']}/{len(e['starts'])} starts passed; "
-            f"wall {result['timing']['wall_s']:.1f} s",
-            highlight=False,
-        )
+        Console().print(f"{summary_line(result)}; wall {result['timing']['wall_s']:.1f} s", highlight=False)
         faults = faults_line(result)
         if faults:
             print(faults)  # one line, whatever the width: a log reader or a test greps for it
