@@ -182,6 +182,9 @@ def train(session: Session, spec: RunSpec, on_tick: TickCallback | None = None) 
             on_tick("training", session, obs, drive)
         if session.counters.homes != homes:
             laps += abs(obs.progress_m) / track.length
+            # The robot is at home now: the way counted above must not count again in the
+            # lap budget below, nor when training ends on this tick.
+            obs = world.observation
             mark = None  # progress restarts at home; measure from the next tick
         elif teacher is not None:
             learned = session.counters.examples_pos

@@ -119,3 +119,11 @@ def test_a_teacher_run_reports_its_match() -> None:
     m = r["teacher_match"]
     assert m["states"] == 16 and 0 < m["by_rule"] <= 16 and m["same"] <= m["by_rule"]
     assert "teacher_match" not in run_experiment(RunSpec(seed=1, track=RING, max_train_s=20), where="inprocess")
+
+
+def test_lap_budget_counts_the_way_to_a_home_once() -> None:
+    # The default on corners, seed 67: its lap budget runs out on the tick of its one home.
+    r = run_experiment(RunSpec(seed=67, track="corners"), where="inprocess")
+    training = r["training"]
+    assert training["homes"] == 1 and not training["complete"]
+    assert 1.99 <= training["laps"] <= 2.01, training  # counted twice, it stopped at 1.3 and said 3.8
