@@ -246,11 +246,10 @@ class Learner:
 
     def _note_side(self, s: int) -> None:
         """Variant ``recover``: remember on which side of the robot the line is."""
-        lost_ms = self.t_ms - self.lost_t0 if self.lost_t0 != NONE else 0
-        self.lost_t0 = NONE
+        lost_t0, self.lost_t0 = self.lost_t0, NONE
         seen = seen_mask(s)  # bit k-1: sensor k
         if self.crossing_hold:
-            if self._crossed_held(seen, lost_ms):
+            if self._crossed_held(seen, lost_t0):
                 return
         elif self.crossing:
             before, self.last_seen = self.last_seen, seen
@@ -265,10 +264,11 @@ class Learner:
         if side:
             self.line_side = side
 
-    def _crossed_held(self, seen: int, lost_ms: int) -> bool:
-        """Variant ``crossing_hold``: True when a crossing segment decides the side now."""
+    def _crossed_held(self, seen: int, lost_t0: int) -> bool:
+        """Variant ``crossing_hold``: True when a crossing segment decides the side now
+        (``lost_t0``: when the line was lost just before, NONE if it was in sight)."""
         before, flags = self.last_seen & _SEEN_BITS, self.last_seen & ~_SEEN_BITS
-        if lost_ms > CROSSING_GAP_MS:
+        if lost_t0 != NONE and self.t_ms - lost_t0 > CROSSING_GAP_MS:
             before = 0
         if flags & _SIDE_HELD:
             # Leaving the segment, the row sweeps off it towards the side it came from:
