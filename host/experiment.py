@@ -36,7 +36,7 @@ from protocol import (
 from protocol.config_image import IMAGE_SIZE
 from protocol.words import format_word
 from sim import EdgeFollower, LineWorld, Observation, SimError, Track, WorldConfig, load_track
-from sim.evaluation import evaluation_starts, run_start, teacher_two_lap_seconds
+from sim.evaluation import OFF_LINE_WIDTHS, evaluation_starts, run_start, teacher_two_lap_seconds
 
 from . import flasher
 from .errors import LinkError, UsageError
@@ -156,6 +156,13 @@ def firmware_link(where: str, flash: str | None = None,
 # --- the phases ---------------------------------------------------------------------
 
 
+def _way_along_line(last: Observation, obs: Observation, near_m: float) -> float:
+    """Progress from ``last`` to ``obs`` (m), counted only when both are near the line."""
+    if last.cross_track_m > near_m or obs.cross_track_m > near_m:
+        return 0.0
+    return obs.progress_m - last.progress_m
+
+
 def train(session: Session, spec: RunSpec, on_tick: TickCallback | None = None) -> dict[str, Any]:
     """Train until a whole lap passes without an unknown state (or a new example, for
     the teacher), or until ``max_train_s`` of simulated time or ``max_train_laps``."""
@@ -169,9 +176,15 @@ def train(session: Session, spec: RunSpec, on_tick: TickCallback | None = None) 
         obs = world.reset(seed=spec.seed, pose=evaluation_starts(track)[0])
         session.set_mode(Mode.LEARN_TEACHER)
     cap_ms = int(spec.max_train_s * 1000)
-    mark: float | None = obs.progress_m
     examples_seen = 0
     laps = 0.0
+    # Laps count progress made along the line only: off it, the nearest centreline point
+    # can jump between two segments in one tick (near an off-line home by metres), and
+    # such a jump is no way driven.
+    near_m = OFF_LINE_WIDTHS * track.line_width_m
+    way = 0.0  # m along the line since the last home: the lap budget
+    lap: float | None = 0.0  # m along the line since the last random move: a complete lap
+    last = obs
     start_t = obs.t_ms
     complete = False
     while obs.t_ms - start_t < cap_ms:
@@ -180,25 +193,31 @@ def train(session: Session, spec: RunSpec, on_tick: TickCallback | None = None) 
         drive = session.tick(obs, action)
         if on_tick:
             on_tick("training", session, obs, drive)
+        step_m = _way_along_line(last, obs, near_m)
+        way += step_m
+        if lap is not None:
+            lap += step_m
         if session.counters.homes != homes:
-            laps += abs(obs.progress_m) / track.length
-            # The robot is at home now: the way counted above must not count again in the
-            # lap budget below, nor when training ends on this tick.
+            laps += abs(way) / track.length
+            way = 0.0
+            # The robot is at home now: progress restarts there, so the way to it must
+            # not count again from this observation, nor when training ends on this tick.
             obs = world.observation
-            mark = None  # progress restarts at home; measure from the next tick
+            lap = None  # measure a complete lap from the next tick
         elif teacher is not None:
             learned = session.counters.examples_pos
-            if learned != examples_seen or mark is None:
-                examples_seen, mark = learned, obs.progress_m
-        elif drive.source == Source.RANDOM or mark is None:
-            mark = obs.progress_m
-        if mark is not None and abs(obs.progress_m - mark) >= track.length:
+            if learned != examples_seen or lap is None:
+                examples_seen, lap = learned, 0.0
+        elif drive.source == Source.RANDOM or lap is None:
+            lap = 0.0
+        if lap is not None and abs(lap) >= track.length:
             complete = True
             break
-        if spec.max_train_laps is not None and laps + abs(obs.progress_m) / track.length >= spec.max_train_laps:
+        if spec.max_train_laps is not None and laps + abs(way) / track.length >= spec.max_train_laps:
             break
+        last = obs
         obs = world.step(drive.pwm_left, drive.pwm_right)
-    laps += abs(obs.progress_m) / track.length
+    laps += abs(way) / track.length
     return {
         "sim_seconds": round((obs.t_ms - start_t) / 1000.0, 3),
         "laps": round(laps, 3),

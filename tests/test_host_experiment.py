@@ -127,3 +127,13 @@ def test_lap_budget_counts_the_way_to_a_home_once() -> None:
     training = r["training"]
     assert training["homes"] == 1 and not training["complete"]
     assert 1.99 <= training["laps"] <= 2.01, training  # counted twice, it stopped at 1.3 and said 3.8
+
+
+def test_lap_budget_counts_no_jump_of_progress_off_the_line() -> None:
+    # The paper's method on corners, seed 2, never leaves its off-line home; there the
+    # nearest centreline point jumps 1.9 m between two segments and back, which counted
+    # as laps and ended training after 12.4 s with "2.37 laps".
+    r = run_experiment(RunSpec(seed=2, track="corners", variant="paper", max_train_s=60), where="inprocess")
+    training = r["training"]
+    assert training["homes"] >= 1
+    assert training["sim_seconds"] == 60.0 and training["laps"] < 0.5, training
