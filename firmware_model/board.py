@@ -59,7 +59,7 @@ from .flash import Flash
 from .knowledge import KnowledgeBase
 from .learner import Learner
 from .uart import Port, Uart
-from .variants import FEATURES, Features
+from .variants import features_of
 
 FW_VERSION = 0x0100  # 1.0
 
@@ -125,7 +125,7 @@ class Board:
         self.boot_config = found
         self.config = found.config
         self.config_image = found.image
-        self.kb = KnowledgeBase(self.config.capacity, ban=FEATURES.get(self.config.variant, Features()).ban)
+        self.kb = KnowledgeBase(self.config.capacity, ban=features_of(self.config.features).ban)
         self.saved_kb = self.flash.load_kb()
         lost = self.kb.load(self.saved_kb.tables)
         self.flash_status = found.status | self.saved_kb.status

@@ -40,7 +40,7 @@ from protocol.words import C_BITS, C_MASK, S_MASK, action_bit, make_word, seen_m
 from .knowledge import KnowledgeBase
 from .rng import XorShift32
 from .sensing import LineSensors
-from .variants import FEATURES, Features
+from .variants import features_of
 
 Emit = Callable[[Message], None]
 
@@ -103,7 +103,7 @@ class Learner:
         self.pwm: Sequence[tuple[int, int]] = ((0, 0), *config.pwm)  # index = Action
         self.sensors = LineSensors(config.threshold_on, config.threshold_off)
         self.rng = XorShift32(config.seed)
-        features = FEATURES.get(config.variant, Features())
+        features = features_of(config.features)
         self.moves = features.moves
         self.lost_moves = features.lost_moves
         self.closed = features.closed

@@ -1,15 +1,17 @@
-"""What each DJSM variant changes, as feature switches of the runtime.
+"""The runtime's switches, read once from the config image's feature bits.
 
-``paper`` switches nothing: it is the method of the paper exactly.  Every other
-variant is a set of the switches below, so each idea can be measured alone and in
-combination (docs/djsm.md, docs/results.md).
+Bits 0 (``paper``) switch nothing: the method of the paper exactly.  Each bit of
+:mod:`protocol.features` switches on one idea below, so each idea can be measured
+alone and in combination (docs/djsm.md, docs/results.md).  The firmware knows
+switches only; which sets of them have names is the host's business.
 """
 
 from __future__ import annotations
 
 import dataclasses
 
-from protocol import Action, Variant
+from protocol import Action
+from protocol.features import BY_NAME
 
 
 @dataclasses.dataclass(frozen=True)
@@ -74,94 +76,31 @@ class Features:
 FORWARD_MOVES = (Action.F, Action.L, Action.R)
 ALL_MOVES = (Action.F, Action.B, Action.L, Action.R)
 
-#: The lost state as a reflex on top of the strict, closed, banned, analogical learner:
-#: the base every later idea is measured against, one switch at a time.
-ANALOGY_RECOVER = Features(
-    moves=FORWARD_MOVES, strict=True, ban=True, closed=True, keep_goal=True, approach=True, analogy="work",
-    recover=True
-)
+
+def _on(bits: int, name: str) -> bool:
+    return bool(bits & BY_NAME[name].mask)
 
 
-def _with(**switches: bool) -> Features:
-    return dataclasses.replace(ANALOGY_RECOVER, **switches)
-
-
-FEATURES: dict[int, Features] = {
-    Variant.PAPER: Features(),
-    Variant.FORWARD: Features(moves=FORWARD_MOVES),
-    Variant.BAN: Features(ban=True),
-    Variant.CLOSED: Features(closed=True),
-    Variant.CLOSED_BAN: Features(ban=True, closed=True),
-    Variant.FORWARD_BAN: Features(moves=FORWARD_MOVES, ban=True),
-    Variant.FORWARD_CLOSED_BAN: Features(moves=FORWARD_MOVES, ban=True, closed=True),
-    Variant.GOAL: Features(keep_goal=True),
-    Variant.FORWARD_GOAL: Features(moves=FORWARD_MOVES, keep_goal=True),
-    Variant.FORWARD_CLOSED_GOAL: Features(moves=FORWARD_MOVES, closed=True, keep_goal=True),
-    Variant.FORWARD_CLOSED_BAN_GOAL: Features(moves=FORWARD_MOVES, ban=True, closed=True, keep_goal=True),
-    Variant.STRICT: Features(strict=True),
-    Variant.FORWARD_STRICT_GOAL: Features(moves=FORWARD_MOVES, strict=True, keep_goal=True),
-    Variant.FORWARD_STRICT_BAN_GOAL: Features(moves=FORWARD_MOVES, strict=True, ban=True, keep_goal=True),
-    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL: Features(
-        moves=FORWARD_MOVES, strict=True, ban=True, closed=True, keep_goal=True
-    ),
-    Variant.RETREAT: Features(moves=FORWARD_MOVES, lost_moves=ALL_MOVES),
-    Variant.RETREAT_CLOSED_BAN_GOAL: Features(
-        moves=FORWARD_MOVES, lost_moves=ALL_MOVES, ban=True, closed=True, keep_goal=True
-    ),
-    Variant.FORWARD_CLOSED_BAN_GOAL_ANALOGY: Features(
-        moves=FORWARD_MOVES, ban=True, closed=True, keep_goal=True, analogy="work"
-    ),
-    Variant.FORWARD_CLOSED_BAN_GOAL_ANALOGY_ALWAYS: Features(
-        moves=FORWARD_MOVES, ban=True, closed=True, keep_goal=True, analogy="always"
-    ),
-    Variant.FORWARD_CLOSED_BAN_GOAL_PATIENT: Features(
-        moves=FORWARD_MOVES, ban=True, closed=True, keep_goal=True, patient=True
-    ),
-    Variant.RETREAT_CLOSED_BAN_GOAL_APPROACH: Features(
-        moves=FORWARD_MOVES, lost_moves=ALL_MOVES, ban=True, closed=True, keep_goal=True, approach=True
-    ),
-    Variant.RETREAT_CLOSED_BAN_GOAL_APPROACH_ANALOGY: Features(
-        moves=FORWARD_MOVES, lost_moves=ALL_MOVES, ban=True, closed=True, keep_goal=True, approach=True,
-        analogy="work"
-    ),
-    Variant.FORWARD_CLOSED_BAN_GOAL_APPROACH_ANALOGY: Features(
-        moves=FORWARD_MOVES, ban=True, closed=True, keep_goal=True, approach=True, analogy="work"
-    ),
-    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_ANALOGY: Features(
-        moves=FORWARD_MOVES, strict=True, ban=True, closed=True, keep_goal=True, analogy="work"
-    ),
-    Variant.RETREAT_CLOSED_STRICT_BAN_GOAL_APPROACH: Features(
-        moves=FORWARD_MOVES, lost_moves=ALL_MOVES, strict=True, ban=True, closed=True, keep_goal=True,
-        approach=True
-    ),
-    Variant.RETREAT_CLOSED_BAN_GOAL_PATIENT_APPROACH_ANALOGY: Features(
-        moves=FORWARD_MOVES, lost_moves=ALL_MOVES, ban=True, closed=True, keep_goal=True, approach=True,
-        analogy="work", patient=True
-    ),
-    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_RECOVER: Features(
-        moves=FORWARD_MOVES, strict=True, ban=True, closed=True, keep_goal=True, approach=True, recover=True
-    ),
-    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER: ANALOGY_RECOVER,
-    Variant.FORWARD_CLOSED_BAN_GOAL_APPROACH_RECOVER: Features(
-        moves=FORWARD_MOVES, ban=True, closed=True, keep_goal=True, approach=True, recover=True
-    ),
-    Variant.FORWARD_CLOSED_BAN_GOAL_APPROACH_ANALOGY_RECOVER: Features(
-        moves=FORWARD_MOVES, ban=True, closed=True, keep_goal=True, approach=True, analogy="work", recover=True
-    ),
-    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_EAGER: _with(eager=True),
-    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES: _with(cases=True),
-    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_UNTRIED: _with(untried=True),
-    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED: _with(cases=True, untried=True),
-    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED_NEGCASES: _with(
-        cases=True, untried=True, neg_cases=True
-    ),
-    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED_WIDE: _with(
-        cases=True, untried=True, wide_side=True
-    ),
-    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED_WIDE_CROSSING: _with(
-        cases=True, untried=True, wide_side=True, crossing=True
-    ),
-    Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED_WIDE_CROSSING_HOLD: _with(
-        cases=True, untried=True, wide_side=True, crossing=True, crossing_hold=True
-    ),
-}
+def features_of(bits: int) -> Features:
+    """The runtime's switches from the config image's feature bits (checked by the image)."""
+    forward = _on(bits, "forward")
+    analogy = _on(bits, "analogy")
+    return Features(
+        moves=FORWARD_MOVES if forward else ALL_MOVES,
+        lost_moves=ALL_MOVES if _on(bits, "retreat") else None,
+        ban=_on(bits, "ban"),
+        closed=_on(bits, "closed"),
+        keep_goal=_on(bits, "goal"),
+        strict=_on(bits, "strict"),
+        analogy=("always" if _on(bits, "always") else "work") if analogy else "",
+        patient=_on(bits, "patient"),
+        approach=_on(bits, "approach"),
+        recover=_on(bits, "recover"),
+        eager=_on(bits, "eager"),
+        cases=_on(bits, "cases"),
+        untried=_on(bits, "untried"),
+        neg_cases=_on(bits, "negcases"),
+        wide_side=_on(bits, "wide"),
+        crossing=_on(bits, "crossing"),
+        crossing_hold=_on(bits, "hold"),
+    )

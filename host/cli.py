@@ -6,10 +6,12 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from .commands import baseline, bench, config, evaluate, firmware, flash, kb, replay, report, results, run, sweep, view, vport
+from .commands import (baseline, bench, config, evaluate, firmware, flash, kb, replay, report, results, run, sweep,
+                       variants, view, vport)
 from .errors import HostError
+from .presets import canonical
 
-COMMANDS = (run, sweep, bench, firmware, config, flash, kb, replay, report, view, evaluate, baseline, results, vport)
+COMMANDS = (run, sweep, variants, bench, firmware, config, flash, kb, replay, report, view, evaluate, baseline, results, vport)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -25,6 +27,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
+        if getattr(args, "variant", None) is not None:
+            # One spelling from here on: what the run reports and the store keys it by.
+            args.variant = canonical(args.variant)
         return int(args.handler(args))
     except HostError as exc:
         print(f"djsm {args.command}: error: {exc}", file=sys.stderr)

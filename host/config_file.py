@@ -2,7 +2,7 @@
 
 One documented schema (``docs/config.md``, ``examples/robot.toml``) covers every
 setting of :class:`protocol.FirmwareConfig`.  A key left out takes its factory
-default; an unknown section or key, a value of the wrong type or out of its range
+default, except ``variant``, which takes ``djsm run``'s (the ``default`` preset); an unknown section or key, a value of the wrong type or out of its range
 is one :class:`~host.errors.UsageError` that names the key, the value and what is
 allowed, raised before anything is compiled or uploaded.
 
@@ -24,12 +24,13 @@ from typing import Any
 
 from intelhex import IntelHex, IntelHexError  # type: ignore[import-untyped]
 
-from protocol import ConfigImageError, ConflictPolicy, FirmwareConfig, Mode, TargetExpressionError, Variant
+from protocol import ConfigImageError, ConflictPolicy, FirmwareConfig, Mode, TargetExpressionError
 from protocol import compile_target, normalise
 from protocol.config_image import MAX_CAPACITY, TARGET_TEXT_SIZE
 from protocol.limits import ADC_MAX, PWM_MAX
 
 from .errors import UsageError
+from .presets import DEFAULT, parse_variant, variant_of_bits
 
 #: Names of the boot modes in the file; the same words as ``djsm run --mode``.
 MODE_NAMES: dict[str, Mode] = {
@@ -66,12 +67,13 @@ def _one_of(names: Sequence[str]) -> str:
 
 def key_docs() -> dict[tuple[str, str], str]:
     """The comment written above each key: meaning, unit and range."""
-    variants = _one_of(list(_names(Variant)))
     conflicts = _one_of(list(_names(ConflictPolicy)))
     return {
         ("learning", "mode"): 'mode after power-on: "idle" (stand still), "rl" (learn by reinforcement), '
                               '"teacher" (learn from the teacher) or "work" (use what it knows, learn nothing)',
-        ("learning", "variant"): f"DJSM variant: {variants}",
+        ("learning", "variant"): f'DJSM variant: a preset ("{DEFAULT}", "paper", ...) with optional +feature '
+                                 f'and -feature terms, e.g. "paper+ban+closed"; "djsm variants" lists them; '
+                                 f'default "{DEFAULT}"',
         ("learning", "target"): "target function T(S) over P1..P4 with NOT, AND, OR (or !, &, |), "
                                 f"parentheses, TRUE, FALSE; any case, at most {TARGET_TEXT_SIZE} characters",
         ("learning", "seed"): f"seed of the robot's random draws (xorshift32), {SEED_RANGE[0]}..{SEED_RANGE[1]} "
@@ -153,6 +155,18 @@ class _Reader:
             raise self.fail(section, key, value, f"allowed {_one_of(list(names))}")
         return names[value.lower()]
 
+    def variant(self, section: str, key: str) -> int:
+        """The feature bits of a variant spelled as ``--variant`` takes it (default: ``default``)."""
+        value = self.get(section, key)
+        if value is _MISSING:
+            value = DEFAULT
+        if not isinstance(value, str):
+            raise self.fail(section, key, value, 'must be a variant in quotes, e.g. "default" or "paper+ban"')
+        try:
+            return parse_variant(value).bits
+        except UsageError as exc:
+            raise UsageError(f"{self.source}: [{section}] {exc}") from exc
+
     def ints(self, section: str, key: str, default: Sequence[int], n: int) -> list[Any] | None:
         """The list of ``n`` values at ``key`` (unchecked elements), None when it is absent."""
         value = self.get(section, key)
@@ -195,7 +209,7 @@ def parse_config(doc: Mapping[str, Any], source: str = "config") -> FirmwareConf
     d = FirmwareConfig()
 
     boot_mode = r.choice("learning", "mode", d.boot_mode, MODE_NAMES)
-    variant = r.choice("learning", "variant", d.variant, _names(Variant))
+    variant = r.variant("learning", "variant")
     conflict = r.choice("learning", "conflict", d.conflict, _names(ConflictPolicy))
     target = r.get("learning", "target")
     if target is _MISSING:
@@ -256,7 +270,7 @@ def parse_config(doc: Mapping[str, Any], source: str = "config") -> FirmwareConf
     telemetry = r.integer("timing", "telemetry_period_ms", d.telemetry_period_ms, *TELEMETRY_PERIOD_RANGE)
 
     config = FirmwareConfig(
-        boot_mode=boot_mode, variant=variant, conflict=conflict, target=target, seed=seed,
+        boot_mode=boot_mode, features=variant, conflict=conflict, target=target, seed=seed,
         timeout_ms=timeout_ms, control_period_ms=control, telemetry_period_ms=telemetry,
         threshold_on=on, threshold_off=off, pwm=tuple(pwm), capacity=capacity,  # type: ignore[arg-type]
     )
@@ -299,7 +313,7 @@ def config_values(config: FirmwareConfig) -> dict[str, dict[str, Any]]:
     return {
         "learning": {
             "mode": _name_of(MODE_NAMES, config.boot_mode),
-            "variant": _name_of(_names(Variant), config.variant),
+            "variant": variant_of_bits(config.features).canonical,
             "target": normalise(config.target),
             "seed": config.seed,
             "timeout_ms": config.timeout_ms,
@@ -319,7 +333,7 @@ FILE_HEADER = (
     "DJSM line-robot: the firmware's config.",
     "Check and compile it with `djsm config build FILE -o OUT.bin|OUT.hex`,",
     "put it on the robot with `djsm flash FILE --port DEVICE`.",
-    "A key left out takes the value shown in `djsm config init`, the factory default.",
+    "A key left out takes the value shown in `djsm config init`, the default.",
     "Every key, its unit and range: docs/config.md.",
 )
 

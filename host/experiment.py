@@ -30,7 +30,6 @@ from protocol import (
     Source,
     TargetExpressionError,
     Telemetry,
-    Variant,
     compile_target,
 )
 from protocol.config_image import IMAGE_SIZE
@@ -42,6 +41,7 @@ from . import flasher
 from .errors import LinkError, UsageError
 from .firmware_process import FirmwareProcess, InProcessFirmware
 from .link import Link
+from .presets import DEFAULT, Variant, parse_variant, variant_of_bits
 from .session import KnowledgeBase, Session
 from .transports import open_port
 
@@ -50,8 +50,9 @@ DEFAULT_MAX_TRAIN_S = 300.0
 #: ... or after this many laps of progress: the paper's "a lap is enough", with margin.
 DEFAULT_MAX_TRAIN_LAPS = 2.0
 DEFAULT_TRACK = "oval"
-#: The variant ``djsm run`` and ``djsm sweep`` use without ``--variant`` (docs/results.md).
-DEFAULT_VARIANT = "forward_closed_strict_ban_goal_approach_analogy_recover_cases_untried_wide_crossing_hold"
+#: The variant ``djsm run``, ``djsm sweep`` and a config file use without one: the
+#: recommended preset, whatever it is now (host.presets, docs/results.md).
+DEFAULT_VARIANT = DEFAULT
 RUN_MODES = ("rl", "teacher")
 
 TickCallback = Callable[[str, Session, Observation, Drive], None]
@@ -81,10 +82,14 @@ class RunSpec:
         return FirmwareConfig(
             target=self.target,
             seed=self.seed,
-            variant=_choice("variant", self.variant, Variant),
+            features=self.variant_set().bits,
             conflict=_choice("conflict policy", self.conflict, ConflictPolicy),
             timeout_ms=self.timeout_ms,
         )
+
+    def variant_set(self) -> Variant:
+        """The features of ``variant`` (UsageError naming what is allowed)."""
+        return parse_variant(self.variant)
 
     def load_track(self) -> Track:
         try:
@@ -276,6 +281,11 @@ def teacher_match(session: Session, t_ms: int) -> dict[str, int]:
     return {"states": 16, "by_rule": by_rule, "same": same}
 
 
+def variant_json(variant: Variant) -> dict[str, Any]:
+    """A run's ``variant`` (canonical spelling) and ``features`` (sorted names)."""
+    return {"variant": variant.canonical, "features": variant.names}
+
+
 def kb_json(kb: KnowledgeBase) -> dict[str, Any]:
     """The knowledge base as a run's JSON has it: hypotheses as ``positive``/``negative``."""
     return {
@@ -351,7 +361,7 @@ def run_experiment(spec: RunSpec, where: str = "subprocess", flash: str | None =
         "result": result,
         "target": spec.target,
         "seed": spec.seed,
-        "variant": spec.variant,
+        **variant_json(spec.variant_set()),
         "track": track.name,
         "mode": spec.mode,
         "conflict": spec.conflict,
@@ -407,7 +417,7 @@ def evaluate_only(where: str = "subprocess", flash: str | None = None, track_nam
         "result": "good" if evaluation["starts_passed"] == len(evaluation["starts"]) else "bad",
         "target": config.target,
         "seed": seed,
-        "variant": _enum_name(Variant, config.variant),
+        **variant_json(variant_of_bits(config.features)),
         "track": track.name,
         "conflict": _enum_name(ConflictPolicy, config.conflict),
         **kb_json(kb),

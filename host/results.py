@@ -22,6 +22,7 @@ from sim import BUILTIN_TRACKS
 from .doc_blocks import update_file
 from .experiment import DEFAULT_VARIANT, RunSpec
 from .kb_table import format_kb, summary_line
+from .presets import canonical, parse_variant
 from .sweep import map_runs
 
 PAPER_TARGETS = ("P2", "P1 OR P2 OR P3 OR P4")
@@ -79,7 +80,19 @@ class Study:
 
 
 def spec_key(spec: RunSpec) -> str:
-    return json.dumps(dataclasses.asdict(spec), sort_keys=True)
+    """A run's key in the store: its spec with the variant as its feature set, so that
+    a preset renamed or a variant spelled another way finds the same stored run."""
+    fields = dataclasses.asdict(spec)
+    fields["variant"] = spec.variant_set().names
+    return json.dumps(fields, sort_keys=True)
+
+
+def _canonical_result(result: dict[str, Any]) -> dict[str, Any]:
+    """A stored result as a run made today reports it: the variant in its canonical
+    spelling and its ``features`` (runs stored before presets had neither)."""
+    variant = parse_variant(result["variant"])
+    result["variant"], result["features"] = variant.canonical, variant.names
+    return result
 
 
 class RunStore:
@@ -92,7 +105,7 @@ class RunStore:
             for line in path.read_text().splitlines():
                 if line.strip():
                     row = json.loads(line)
-                    self.runs[spec_key(RunSpec(**row["spec"]))] = row["result"]
+                    self.runs[spec_key(RunSpec(**row["spec"]))] = _canonical_result(row["result"])
 
     def missing(self, specs: Iterable[RunSpec]) -> list[RunSpec]:
         return [s for s in specs if spec_key(s) not in self.runs]
@@ -107,7 +120,7 @@ class RunStore:
 
 
 def _identity(variant: str, target: str, seed: int, mode: str, track_name: str) -> tuple[str, str, int, str, str]:
-    return (variant, target, seed, mode, track_name)
+    return (canonical(variant), target, seed, mode, track_name)
 
 
 def run_study(study: Study, store: RunStore, jobs: int, log: Log, run: bool = True) -> list[dict[str, Any]]:
@@ -332,7 +345,7 @@ def readme_learning(plan: Plan, runs: dict[str, list[dict[str, Any]]]) -> str:
         "[docs/results.md](docs/results.md)); good runs per target and track, every variant with the same "
         "training budget (a lap without an unknown state, two laps, or 300 s):",
         "",
-        table(rows, ("target", "track", "`paper`", f"`{plan.recommended}` (default)")),
+        table(rows, ("target", "track", "`paper`", f"`{canonical(plan.recommended)}` (default)")),
         "",
         f"* `paper` with the soft target `{PAPER_TARGETS[-1]}` formed no (−)hypothesis in "
         f"{sum(not r['negative'] for r in soft)} of {len(soft)} runs.",
@@ -342,7 +355,7 @@ def readme_learning(plan: Plan, runs: dict[str, list[dict[str, Any]]]) -> str:
     if gen:
         rates = [g["good_rate"] * 100 for g in gen]
         spread = f"{min(rates):.0f}%" if min(rates) == max(rates) else f"{min(rates):.0f}% to {max(rates):.0f}%"
-        lines.append(f"* On the tracks and targets the project was never tuned on, `{plan.recommended}` is good in "
+        lines.append(f"* On the tracks and targets the project was never tuned on, `{canonical(plan.recommended)}` is good in "
                      f"{spread} of runs ({len(gen)} target and track pairs, "
                      f"{sum(g['runs'] for g in gen)} runs).")
     return "\n".join(lines)
@@ -391,7 +404,7 @@ def regenerate(out: Path, plan: Plan, jobs: int, log: Log, machine: dict[str, An
 def _baseline_key(method: str, target: str, track: str, seed: int, budget_s: float,
                   variant: str) -> tuple[str, str, str, int, float, str]:
     """What decides a baseline run: the DJSM variant too, which Q-learning has none of."""
-    return (method, target, track, seed, float(budget_s), variant if method == "djsm" else "")
+    return (method, target, track, seed, float(budget_s), canonical(variant) if method == "djsm" else "")
 
 
 def _baseline_section(plan: Plan, jobs: int, log: Log, fig_dir: Path, run: bool = True) -> str:
@@ -421,7 +434,7 @@ def _baseline_section(plan: Plan, jobs: int, log: Log, fig_dir: Path, run: bool 
                 with cache.open("a") as f:
                     f.write(json.dumps(row) + "\n")
         rows = [done[keys[t]] for t in tasks]
-        title = f"target {target}, track {plan.tracks[0]}, DJSM variant {plan.recommended}"
+        title = f"target {target}, track {plan.tracks[0]}, DJSM variant {canonical(plan.recommended)}"
         parts.append("```\n" + baseline.format_table(baseline.summarise(rows), title) + "\n```")
     return "\n\n".join(parts)
 
@@ -471,7 +484,7 @@ def _page(plan: Plan, runs: dict[str, list[dict[str, Any]]], fig_dir: Path, base
         lines += [f"Example knowledge bases, target `{target}` (the first three runs):", "",
                   example_tables(sel), ""]
     lines += [
-        f"## 2. Beating the paper: variant `{plan.recommended}`",
+        f"## 2. Beating the paper: variant `{canonical(plan.recommended)}` (`default`)",
         "",
         table(summary_rows(rec), head + SUMMARY_HEADER),
         "",

@@ -21,8 +21,8 @@ from .enums import (
     NackCode,
     Sign,
     Source,
-    Variant,
 )
+from .features import FEATURES, FeatureBit, check_features, feature_bits, feature_names
 from .errors import ConfigImageError, FrameError, MessageError, ProtocolError, TargetExpressionError
 from .frame import Frame, build_body, encode_frame, encode_message, parse_body
 from .messages import (

@@ -1,27 +1,29 @@
 """The firmware config and its binary image, the bytes that CFG_* uploads.
 
-Image layout (construct, little-endian), version 1:
+Image layout (construct, little-endian), version 2 (version 1 had a variant number
+where the feature bits are; it is refused, and ``djsm flash`` writes a version 2):
 
 =======  ====  ==================  ==============================================
 offset   size  field               meaning, unit, range
 =======  ====  ==================  ==============================================
 0        4     magic               b"DJCF"
-4        1     version             1
+4        1     version             2
 5        2     length              whole image in bytes, CRC included
 7        1     boot_mode           mode after boot, 0..3 (:class:`Mode`)
-8        1     variant             DJSM variant (:class:`Variant`)
-9        1     conflict            conflict policy (:class:`ConflictPolicy`)
-10       2     target_table        T(S) truth table, bit m = T(seen-mask m)
-12       40    target_text         the expression, ASCII, NUL padded
-52       4     seed                RNG seed (xorshift32; 0 is replaced by a constant)
-56       2     timeout_ms          hold timeout of rule 5, ms, 50..60000
-58       1     control_period_ms   control period, ms, 1..100
-59       2     telemetry_period_ms period of unasked TELEMETRY, ms, 0 (off)..60000
-61       8     threshold_on[4]     ADC above which sensor k starts seeing, 0..1023
-69       8     threshold_off[4]    ADC below which it stops seeing, <= threshold_on
-77       16    pwm[4]              (left, right) i16 per move F, B, L, R, -255..255
-93       8     capacity[4]         table sizes: P(+), P(-) examples; (+), (-) hyps
-101      4     crc32               zlib CRC-32 of bytes 0..100
+8        4     features            DJSM feature switches, one bit each
+                                   (:mod:`protocol.features`); 0 = the paper's method
+12       1     conflict            conflict policy (:class:`ConflictPolicy`)
+13       2     target_table        T(S) truth table, bit m = T(seen-mask m)
+15       40    target_text         the expression, ASCII, NUL padded
+55       4     seed                RNG seed (xorshift32; 0 is replaced by a constant)
+59       2     timeout_ms          hold timeout of rule 5, ms, 50..60000
+61       1     control_period_ms   control period, ms, 1..100
+62       2     telemetry_period_ms period of unasked TELEMETRY, ms, 0 (off)..60000
+64       8     threshold_on[4]     ADC above which sensor k starts seeing, 0..1023
+72       8     threshold_off[4]    ADC below which it stops seeing, <= threshold_on
+80       16    pwm[4]              (left, right) i16 per move F, B, L, R, -255..255
+96       8     capacity[4]         table sizes: P(+), P(-) examples; (+), (-) hyps
+104      4     crc32               zlib CRC-32 of bytes 0..103
 =======  ====  ==================  ==============================================
 """
 
@@ -33,19 +35,20 @@ from typing import Any
 import construct as cs
 
 from .crc import crc32
-from .enums import ConflictPolicy, Mode, NackCode, Variant
+from .enums import ConflictPolicy, Mode, NackCode
+from .features import check_features
 from .errors import ConfigImageError, TargetExpressionError
 from .limits import ADC_MAX, PWM_MAX
 from .target import compile_target, normalise
 
 CONFIG_MAGIC = b"DJCF"
-CONFIG_VERSION = 1
+CONFIG_VERSION = 2
 TARGET_TEXT_SIZE = 40
 MAX_CAPACITY = 1024
 
 _Fields = cs.Struct(
     "boot_mode" / cs.Int8ul,
-    "variant" / cs.Int8ul,
+    "features" / cs.Int32ul,
     "conflict" / cs.Int8ul,
     "target_table" / cs.Int16ul,
     "target_text" / cs.PaddedString(TARGET_TEXT_SIZE, "ascii"),
@@ -78,7 +81,8 @@ class FirmwareConfig:
     """Every setting of the firmware; the defaults are the factory image."""
 
     boot_mode: int = Mode.IDLE
-    variant: int = Variant.PAPER
+    #: Feature switches (:mod:`protocol.features`); 0 is the paper's method.
+    features: int = 0
     conflict: int = ConflictPolicy.SPECIFIC
     target: str = "P2"
     seed: int = 1
@@ -100,7 +104,7 @@ class FirmwareConfig:
     def validate(self) -> None:
         """ConfigImageError(BAD_IMAGE) naming the first field out of its range."""
         _enum("boot_mode", self.boot_mode, Mode)
-        _enum("variant", self.variant, Variant)
+        check_features(self.features)
         _enum("conflict", self.conflict, ConflictPolicy)
         try:
             compile_target(self.target)
@@ -140,7 +144,7 @@ class FirmwareConfig:
         self.validate()
         fields = {
             "boot_mode": int(self.boot_mode),
-            "variant": int(self.variant),
+            "features": int(self.features),
             "conflict": int(self.conflict),
             "target_table": self.target_table,
             "target_text": normalise(self.target),
@@ -189,7 +193,7 @@ class FirmwareConfig:
         f = parsed.signed.value.fields
         config = cls(
             boot_mode=f.boot_mode,
-            variant=f.variant,
+            features=f.features,
             conflict=f.conflict,
             target=f.target_text,
             seed=f.seed,

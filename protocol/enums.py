@@ -113,53 +113,6 @@ class FlashStatus(IntEnum):
     FORMATTED = 16  # flash file absent or wrong size: created from defaults
 
 
-class Variant(IntEnum):
-    """The DJSM learning variant the firmware runs (DESIGN section 4; docs/djsm.md).
-
-    ``PAPER`` is the paper's method exactly; the others add one idea each, or a
-    combination, so that each idea can be measured against it.
-    """
-
-    PAPER = 0
-    FORWARD = 1  # unknown states draw among F, L, R only
-    BAN = 2  # JSM ban on counterexamples: a hypothesis embedded in an example of the other sign goes
-    CLOSED = 3  # every action is classified, hypothesis-driven ones too (with BAN: retraction)
-    CLOSED_BAN = 4
-    FORWARD_BAN = 5
-    FORWARD_CLOSED_BAN = 6
-    GOAL = 7  # rule 5 only off the target: keeping T for the whole timeout is positive
-    FORWARD_GOAL = 8
-    FORWARD_CLOSED_GOAL = 9
-    FORWARD_CLOSED_BAN_GOAL = 10
-    STRICT = 11  # rule 3 negative: losing the target is not good
-    FORWARD_STRICT_GOAL = 12
-    FORWARD_STRICT_BAN_GOAL = 13
-    FORWARD_CLOSED_STRICT_BAN_GOAL = 14
-    RETREAT = 15  # forward moves while the line is seen; B too when no sensor sees it
-    RETREAT_CLOSED_BAN_GOAL = 16
-    FORWARD_CLOSED_BAN_GOAL_ANALOGY = 17  # work mode: an unknown state acts by the nearest (+)hypothesis
-    FORWARD_CLOSED_BAN_GOAL_ANALOGY_ALWAYS = 18  # the same while learning too
-    FORWARD_CLOSED_BAN_GOAL_PATIENT = 19  # a draw off the target is held until T holds or the timeout
-    RETREAT_CLOSED_BAN_GOAL_APPROACH = 20  # from home, F until a sensor sees the line, learning nothing
-    RETREAT_CLOSED_BAN_GOAL_APPROACH_ANALOGY = 21
-    RETREAT_CLOSED_BAN_GOAL_PATIENT_APPROACH_ANALOGY = 22
-    FORWARD_CLOSED_BAN_GOAL_APPROACH_ANALOGY = 23
-    FORWARD_CLOSED_STRICT_BAN_GOAL_ANALOGY = 24
-    RETREAT_CLOSED_STRICT_BAN_GOAL_APPROACH = 25
-    FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_RECOVER = 26  # lost: turn to the side the line was last seen
-    FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER = 27
-    FORWARD_CLOSED_BAN_GOAL_APPROACH_RECOVER = 28
-    FORWARD_CLOSED_BAN_GOAL_APPROACH_ANALOGY_RECOVER = 29
-    FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_EAGER = 30  # on the target, an unknown state tries F first
-    FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES = 31  # no (+)hypothesis: the nearest (+)example
-    FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_UNTRIED = 32  # a draw tries moves never tried in S first
-    FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED = 33
-    FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED_NEGCASES = 34  # an exact (-)example: invalid
-    FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED_WIDE = 35  # side from 2+ sensors only
-    FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED_WIDE_CROSSING = 36  # 1111: the line turned
-    FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED_WIDE_CROSSING_HOLD = 37  # and held off it
-
-
 class ConflictPolicy(IntEnum):
     """How work mode picks among embedded (+)hypotheses of different actions."""
 

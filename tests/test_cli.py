@@ -8,7 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from host.experiment import DEFAULT_VARIANT
+from host.presets import DEFAULT_PRESET, parse_variant
 
 RING = str(Path(__file__).parent / "data" / "ring.json")
 DJSM = [sys.executable, "-m", "host.cli"]
@@ -28,7 +28,8 @@ def test_run_prints_the_paper_table_and_writes_json(tmp_path: Path) -> None:
     assert re.search(rf"^result\s+{data['result']}$", p.stdout, re.M)
     for w in data["positive"]:
         assert w in p.stdout
-    assert data["seed"] == 5 and data["target"] == "P2" and data["variant"] == DEFAULT_VARIANT
+    assert data["seed"] == 5 and data["target"] == "P2" and data["variant"] == DEFAULT_PRESET
+    assert data["features"] == sorted(parse_variant("default").features)
     # Not a terminal: plain progress lines instead of the live panel.
     assert "training" in p.stdout and "t=" in p.stdout
 

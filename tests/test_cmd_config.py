@@ -8,6 +8,9 @@ error); the rest call ``host.cli.main`` in this process to save interpreter star
 
 from __future__ import annotations
 
+from host.presets import parse_variant
+from protocol import IMAGE_SIZE
+
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -53,9 +56,10 @@ def robot(tmp_path: Path) -> Iterator[Robot]:
 def test_build_writes_the_image_as_bin_and_as_intel_hex(tmp_path: Path) -> None:
     p = djsm("config", "build", str(EXAMPLE), "-o", str(tmp_path / "robot.bin"))
     assert p.returncode == 0, p.stderr
-    image = FirmwareConfig().to_image()
+    example = FirmwareConfig(features=parse_variant("default").bits)  # the file's defaults
+    image = example.to_image()
     assert (tmp_path / "robot.bin").read_bytes() == image
-    assert f"105 bytes, config CRC 0x{crc_of(FirmwareConfig()):08X}" in p.stdout
+    assert f"{IMAGE_SIZE} bytes, config CRC 0x{crc_of(example):08X}" in p.stdout
     assert cli.main(["config", "build", str(EXAMPLE), "-o", str(tmp_path / "robot.hex")]) == 0
     hexfile = IntelHex(str(tmp_path / "robot.hex"))
     assert (hexfile.minaddr(), hexfile.maxaddr()) == (0, len(image) - 1)
@@ -77,7 +81,8 @@ def test_a_bad_file_is_one_line_and_writes_nothing(tmp_path: Path) -> None:
 def test_init_writes_the_documented_defaults(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "new.toml"
     assert cli.main(["config", "init", "-o", str(out)]) == 0
-    assert load_config(out) == FirmwareConfig()
+    assert load_config(out) == FirmwareConfig(features=parse_variant("default").bits)
+    assert out.read_text() == EXAMPLE.read_text()
     assert cli.main(["config", "init", "-o", str(out)]) == 2  # never over an existing file
     assert "exists" in capsys.readouterr().err
 
@@ -91,7 +96,7 @@ def test_flash_uploads_verifies_and_config_show_reads_it_back(robot: Robot, tmp_
     assert p.returncode == 0, p.stderr
     assert f"runs config CRC 0x{crc_of(want):08X} (was 0x{crc_of(FirmwareConfig()):08X})" in p.stdout
     assert "read back and verified" in p.stdout and "flash: ok" in p.stdout
-    assert "uploading" in p.stderr and "105/105" in p.stderr  # the progress bar
+    assert "uploading" in p.stderr and f"{IMAGE_SIZE}/{IMAGE_SIZE}" in p.stderr  # the progress bar
 
     assert cli.main(["config", "show", "--port", robot.port]) == 0
     shown = capsys.readouterr().out

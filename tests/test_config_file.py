@@ -12,7 +12,9 @@ from hypothesis import strategies as st
 from firmware_model import memory_map as mm
 from host import config_file as cf
 from host.errors import HostError, UsageError
-from protocol import ConfigImageError, ConflictPolicy, FirmwareConfig, Mode, Variant
+from host.presets import parse_variant, presets
+from protocol import feature_bits
+from protocol import ConfigImageError, ConflictPolicy, FirmwareConfig, Mode
 
 EXAMPLE = Path(__file__).parent.parent / "examples" / "robot.toml"
 SETTINGS = settings(derandomize=True, database=None, deadline=None, max_examples=60)
@@ -26,10 +28,10 @@ SAMPLE = FirmwareConfig(
 )
 
 
-def test_example_file_is_the_factory_defaults() -> None:
+def test_example_file_is_the_defaults_with_the_variant_of_djsm_run() -> None:
     config = cf.load_config(EXAMPLE)
-    assert config == FirmwareConfig()
-    assert config.to_image() == FirmwareConfig().to_image()
+    assert config == cf.loads_config("") == FirmwareConfig(features=parse_variant("default").bits)
+    assert config.to_image() == cf.loads_config("").to_image()
 
 
 def test_example_file_documents_every_key_with_its_range() -> None:
@@ -63,7 +65,7 @@ def configs(draw: st.DrawFn) -> FirmwareConfig:
     pwm = tuple(tuple(draw(st.lists(st.integers(-255, 255), min_size=2, max_size=2))) for _ in range(4))
     cap = draw(st.lists(st.integers(1, 45), min_size=4, max_size=4))
     return FirmwareConfig(
-        boot_mode=draw(st.sampled_from(list(Mode))), variant=draw(st.sampled_from(list(Variant))),
+        boot_mode=draw(st.sampled_from(list(Mode))), features=draw(st.sampled_from([feature_bits(p.features) for p in presets()])),
         conflict=draw(st.sampled_from(list(ConflictPolicy))),
         target=draw(st.sampled_from(["P1", "P2 OR P3", "!P4 & (P1 | P2)", "TRUE", "false"])),
         seed=draw(st.integers(0, 0xFFFFFFFF)), timeout_ms=draw(st.integers(50, 60000)),
@@ -79,9 +81,11 @@ def test_any_valid_config_round_trips_through_toml(config: FirmwareConfig) -> No
 
 
 def test_keys_left_out_take_the_defaults() -> None:
+    # The variant left out is djsm run's: the default preset, not the factory image's paper.
+    default = parse_variant("default").bits
     config = cf.loads_config("[learning]\nseed = 5\n[drive]\nF = [100, 90]\n")
-    assert config == FirmwareConfig(seed=5, pwm=((100, 90),) + FirmwareConfig().pwm[1:])
-    assert cf.loads_config("") == FirmwareConfig()
+    assert config == FirmwareConfig(seed=5, features=default, pwm=((100, 90),) + FirmwareConfig().pwm[1:])
+    assert cf.loads_config("") == FirmwareConfig(features=default) != FirmwareConfig()
 
 
 BAD = [
@@ -92,7 +96,9 @@ BAD = [
     ("[learning]\nseed = true", ["seed = true", "whole number"]),
     ("[learning]\ntimeout_ms = 49", ["timeout_ms = 49", "50..60000"]),
     ("[learning]\nmode = \"fly\"", ["mode = \"fly\"", "\"idle\"", "\"work\""]),
-    ("[learning]\nvariant = \"best\"", ["variant = \"best\"", "\"paper\""]),
+    ("[learning]\nvariant = \"best\"", ["variant 'best'", "presets: default, paper", "djsm variants"]),
+    ("[learning]\nvariant = \"paper+hold\"", ["'hold' needs 'crossing'"]),
+    ("[learning]\nvariant = 3", ["variant = 3", "in quotes"]),
     ("[learning]\nconflict = 3", ["conflict = 3", "\"specific\""]),
     ("[learning]\ntarget = \"P1 AND (P2\"", ["[learning] target 'P1 AND (P2'", "expected ')'"]),
     ("[learning]\ntarget = \"P5\"", ["target 'P5'", "P1..P4"]),

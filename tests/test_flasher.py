@@ -7,6 +7,8 @@ firmware really answers them), which makes every fault exact and repeatable.
 
 from __future__ import annotations
 
+from protocol import IMAGE_SIZE
+
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -130,7 +132,7 @@ def test_clean_upload_reports_progress_and_the_new_crc(rig: Rig) -> None:
     stats = flasher.UploadStats()
     hello = flasher.upload(rig.link, NEW, progress=lambda d, t: seen.append((d, t)), stats=stats)
     assert hello.config_crc == crc_of(NEW) != crc_of(FirmwareConfig())
-    assert seen == [(32, 105), (64, 105), (96, 105), (105, 105)]
+    assert seen == [(32, 108), (64, 108), (96, 108), (108, 108)] and IMAGE_SIZE == 108
     assert (stats.chunks, stats.resends, stats.restarts, stats.nacks) == (4, 0, 0, [])
     assert rig.crc() == crc_of(NEW)
 
@@ -152,7 +154,7 @@ def test_a_chunk_nacked_every_time_starts_the_upload_over_once(rig: Rig) -> None
     flasher.upload(rig.link, NEW, stats=stats, progress=lambda d, t: progress.append(d))
     assert (stats.resends, stats.restarts) == (flasher.CHUNK_RETRIES, 1)
     assert rig.port.count(MsgType.CFG_BEGIN) == 2
-    assert progress == [32, 64, 0, 32, 64, 96, 105]
+    assert progress == [32, 64, 0, 32, 64, 96, IMAGE_SIZE]
     assert rig.crc() == crc_of(NEW)
 
 

@@ -368,6 +368,11 @@ def test_thousands_of_frames_with_a_good_crc_are_answered_as_design_says(client:
         before = client.board.kb.snapshot()
         assert feed_checked(client, shadow, data, rng) == 1
         changed_by_commands += client.board.kb.snapshot() != before
+        if i == n // 3:  # one whole upload whose CRC-32 does not match: COMMIT answers BAD_CRC
+            image = FirmwareConfig(seed=98).to_image()
+            for msg in (SetMode(Mode.IDLE), CfgBegin(len(image), crc32(image) ^ 1), CfgData(0, image), CfgCommit()):
+                assert feed_checked(client, shadow, encode_message(msg, rng.randrange(256)), rng) == 1
+            assert client.board.config.seed != 98
         if i == n // 2:  # one genuine upload among them: a valid COMMIT, then its reboot
             image = FirmwareConfig(seed=99).to_image()
             for msg in (SetMode(Mode.IDLE), CfgBegin(len(image), crc32(image)), CfgData(0, image), CfgCommit()):

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from firmware_model.knowledge import KnowledgeBase
 from firmware_model.learner import CROSSING_GAP_MS, Learner
-from firmware_model.variants import FEATURES
-from protocol import Action, Event, EventKind, FirmwareConfig, Home, Message, Mode, Sign, Source, Variant
+from firmware_model.variants import features_of
+from protocol import Action, Event, EventKind, FirmwareConfig, FEATURES, Home, Message, Mode, Sign, Source, feature_bits
+from protocol.features import BY_NAME
 from protocol.words import action_bit, make_word, sensor_vector
 
 DARK, LIGHT = 900, 100
@@ -15,29 +16,34 @@ def adc(*sees: int) -> tuple[int, int, int, int]:
     return tuple(DARK if s else LIGHT for s in sees)  # type: ignore[return-value]
 
 
-def make(variant: Variant, **kw: object) -> tuple[Learner, list[Message]]:
+def on(*features: str) -> int:
+    """The config image's feature bits of these switches."""
+    return feature_bits(features)
+
+
+def make(features: int, **kw: object) -> tuple[Learner, list[Message]]:
     out: list[Message] = []
-    config = FirmwareConfig(variant=variant, boot_mode=Mode.LEARN_RL, **kw)  # type: ignore[arg-type]
-    kb = KnowledgeBase(config.capacity, ban=FEATURES[variant].ban)
+    config = FirmwareConfig(features=features, boot_mode=Mode.LEARN_RL, **kw)  # type: ignore[arg-type]
+    kb = KnowledgeBase(config.capacity, ban=features_of(features).ban)
     return Learner(config, kb, out.append), out
 
 
 def test_paper_switches_nothing_on() -> None:
-    f = FEATURES[Variant.PAPER]
+    f = features_of(on())
     assert (f.ban, f.closed, f.keep_goal, f.strict, f.lost_moves) == (False, False, False, False, None)
     assert set(f.moves) == {Action.F, Action.B, Action.L, Action.R}
 
 
 def test_forward_never_draws_backward() -> None:
     for seed in range(1, 200):
-        learner, _ = make(Variant.FORWARD, seed=seed)
+        learner, _ = make(on('forward'), seed=seed)
         assert learner.draw(sensor_vector((False, True, False, False))) != Action.B
 
 
 def test_retreat_draws_backward_only_when_the_line_is_lost() -> None:
     lost, seen = set(), set()
     for seed in range(1, 200):
-        learner, _ = make(Variant.RETREAT, seed=seed)
+        learner, _ = make(on('forward', 'retreat'), seed=seed)
         lost.add(learner.draw(sensor_vector((False,) * 4)))
         seen.add(learner.draw(sensor_vector((False, False, True, False))))
     assert Action.B in lost and Action.B not in seen
@@ -70,7 +76,7 @@ def test_without_ban_nothing_is_retracted() -> None:
 
 
 def test_closed_classifies_a_hypothesis_driven_action() -> None:
-    for variant, judged in ((Variant.PAPER, False), (Variant.CLOSED, True)):
+    for variant, judged in ((on(), False), (on('closed'), True)):
         learner, out = make(variant)
         learner.kb.hypotheses(Sign.POS).append(make_word(0b10000000, Action.F))  # "sensor 1 does not see: F"
         d = learner.on_sensors(0, adc(0, 0, 0, 0))
@@ -81,7 +87,7 @@ def test_closed_classifies_a_hypothesis_driven_action() -> None:
 
 
 def test_keep_goal_rewards_keeping_the_target_instead_of_going_home() -> None:
-    for variant, goes_home in ((Variant.PAPER, True), (Variant.GOAL, False)):
+    for variant, goes_home in ((on(), True), (on('goal'), False)):
         learner, out = make(variant, timeout_ms=300)
         for t in range(0, 400, 10):
             learner.on_sensors(t, adc(0, 1, 0, 0))  # T = P2 holds all along
@@ -92,7 +98,7 @@ def test_keep_goal_rewards_keeping_the_target_instead_of_going_home() -> None:
 
 
 def test_strict_makes_losing_the_target_negative() -> None:
-    for variant, sign in ((Variant.PAPER, Sign.POS), (Variant.STRICT, Sign.NEG)):
+    for variant, sign in ((on(), Sign.POS), (on('strict'), Sign.NEG)):
         learner, out = make(variant)
         learner.on_sensors(0, adc(0, 1, 0, 0))
         learner.on_sensors(10, adc(0, 0, 0, 0))  # rule 3
@@ -100,8 +106,16 @@ def test_strict_makes_losing_the_target_negative() -> None:
         assert (ev.rule, ev.sign) == (3, sign)
 
 
-def test_every_variant_has_features() -> None:
-    assert set(FEATURES) == set(Variant)
+def test_every_feature_bit_switches_something_of_its_own() -> None:
+    """Each bit of the image changes the runtime's switches, and no two bits the same way."""
+    paper = features_of(0)
+    seen = set()
+    for f in FEATURES:
+        bits = f.mask | feature_bits(f.needs) | feature_bits(n for need in f.needs for n in BY_NAME[need].needs)
+        without = bits & ~f.mask
+        assert features_of(bits) != features_of(without), f.name
+        seen.add(repr(features_of(bits)))
+    assert len(seen) == len(FEATURES) and repr(paper) not in seen
 
 
 def _examples(out: list[Message]) -> list[Event]:
@@ -111,10 +125,10 @@ def _examples(out: list[Message]) -> list[Event]:
 def test_analogy_acts_by_the_nearest_hypothesis_in_work_mode_only() -> None:
     s2_left = make_word(sensor_vector((False, True, False, False)), Action.L)  # "only sensor 2 sees: L"
     state = adc(0, 1, 1, 0)  # sensors 2 and 3 see: neither rule is embedded
-    for variant, mode, source in ((Variant.FORWARD_CLOSED_BAN_GOAL, Mode.WORK, Source.RANDOM),
-                                  (Variant.FORWARD_CLOSED_BAN_GOAL_ANALOGY, Mode.LEARN_RL, Source.RANDOM),
-                                  (Variant.FORWARD_CLOSED_BAN_GOAL_ANALOGY, Mode.WORK, Source.HYPOTHESIS),
-                                  (Variant.FORWARD_CLOSED_BAN_GOAL_ANALOGY_ALWAYS, Mode.LEARN_RL, Source.HYPOTHESIS)):
+    for variant, mode, source in ((on('forward', 'closed', 'ban', 'goal'), Mode.WORK, Source.RANDOM),
+                                  (on('forward', 'closed', 'ban', 'goal', 'analogy'), Mode.LEARN_RL, Source.RANDOM),
+                                  (on('forward', 'closed', 'ban', 'goal', 'analogy'), Mode.WORK, Source.HYPOTHESIS),
+                                  (on('forward', 'closed', 'ban', 'goal', 'analogy', 'always'), Mode.LEARN_RL, Source.HYPOTHESIS)):
         learner, _ = make(variant)
         learner.kb.hypotheses(Sign.POS).append(s2_left)
         learner.kb.hypotheses(Sign.POS).append(make_word(0b01010101, Action.R))  # all four see: R
@@ -123,7 +137,7 @@ def test_analogy_acts_by_the_nearest_hypothesis_in_work_mode_only() -> None:
         assert d.source == source, (variant, mode)
         if source == Source.HYPOTHESIS:
             assert d.action == Action.L  # one literal off "only sensor 2", two off "all four"
-    learner, _ = make(Variant.FORWARD_CLOSED_BAN_GOAL_ANALOGY)
+    learner, _ = make(on('forward', 'closed', 'ban', 'goal', 'analogy'))
     learner.kb.hypotheses(Sign.POS).append(make_word(0b00000100, Action.R))  # "sensor 3 sees: R"
     learner.kb.hypotheses(Sign.NEG).append(make_word(0b10000000, Action.R))  # R is invalid where sensor 1 is dark
     learner.set_mode(Mode.WORK, 0)
@@ -131,19 +145,19 @@ def test_analogy_acts_by_the_nearest_hypothesis_in_work_mode_only() -> None:
 
 
 def test_patient_holds_a_draw_through_off_target_states_until_the_target() -> None:
-    for variant, rules in ((Variant.FORWARD_CLOSED_BAN_GOAL, [1]), (Variant.FORWARD_CLOSED_BAN_GOAL_PATIENT, [2])):
+    for variant, rules in ((on('forward', 'closed', 'ban', 'goal'), [1]), (on('forward', 'closed', 'ban', 'goal', 'patient'), [2])):
         learner, out = make(variant, seed=3)
         first = learner.on_sensors(0, adc(0, 0, 0, 0))  # lost: a draw
         second = learner.on_sensors(10, adc(1, 0, 0, 0))  # sensor 1 sees: T = P2 still false
         learner.on_sensors(20, adc(1, 1, 0, 0))  # sensor 2 sees: T holds
         assert [e.rule for e in _examples(out)][:1] == rules, variant
-        if variant == Variant.FORWARD_CLOSED_BAN_GOAL_PATIENT:
+        if variant == on('forward', 'closed', 'ban', 'goal', 'patient'):
             assert second.action == first.action and second.source == Source.RANDOM
             assert _examples(out)[0].word == make_word(sensor_vector((False,) * 4), first.action)
 
 
 def test_patient_sends_home_when_the_timeout_runs_out_on_the_way() -> None:
-    learner, out = make(Variant.FORWARD_CLOSED_BAN_GOAL_PATIENT, timeout_ms=300)
+    learner, out = make(on('forward', 'closed', 'ban', 'goal', 'patient'), timeout_ms=300)
     learner.on_sensors(0, adc(0, 0, 0, 0))
     for t in range(10, 300, 10):
         learner.on_sensors(t, adc(t // 10 % 2, 0, 0, 0))  # flickering off the target
@@ -154,7 +168,7 @@ def test_patient_sends_home_when_the_timeout_runs_out_on_the_way() -> None:
 
 
 def test_approach_drives_forward_from_home_to_the_line_learning_nothing() -> None:
-    learner, out = make(Variant.RETREAT_CLOSED_BAN_GOAL_APPROACH, timeout_ms=300)
+    learner, out = make(on('forward', 'retreat', 'closed', 'ban', 'goal', 'approach'), timeout_ms=300)
     for t in range(0, 200, 10):
         d = learner.on_sensors(t, adc(0, 0, 0, 0))  # lost, on the way from home
         assert (d.action, d.source) == (Action.F, Source.RANDOM)
@@ -166,20 +180,20 @@ def test_approach_drives_forward_from_home_to_the_line_learning_nothing() -> Non
     learner.homed()
     assert learner.on_sensors(900, adc(0, 0, 0, 0)).action == Action.F, "each way from home is an approach"
     # Without the switch, the first lost state is a draw and is judged.
-    learner, out = make(Variant.RETREAT_CLOSED_BAN_GOAL, timeout_ms=300, seed=5)
+    learner, out = make(on('forward', 'retreat', 'closed', 'ban', 'goal'), timeout_ms=300, seed=5)
     for t in range(0, 400, 10):
         learner.on_sensors(t, adc(0, 0, 0, 0))
     assert [e.rule for e in _examples(out)] == [5]
 
 
 def test_approach_gives_up_at_the_timeout_when_forward_finds_no_line() -> None:
-    learner, out = make(Variant.RETREAT_CLOSED_BAN_GOAL_APPROACH, timeout_ms=300, seed=7)
+    learner, out = make(on('forward', 'retreat', 'closed', 'ban', 'goal', 'approach'), timeout_ms=300, seed=7)
     sources = [learner.on_sensors(t, adc(0, 0, 0, 0)).source for t in range(0, 1000, 10)]
     assert Source.WAITING_HOME in sources, "after the approach, learning draws and rule 5 applies"
 
 
 def test_analogy_ignores_negative_knowledge_that_rules_out_every_move() -> None:
-    learner, _ = make(Variant.FORWARD_CLOSED_BAN_GOAL_ANALOGY)
+    learner, _ = make(on('forward', 'closed', 'ban', 'goal', 'analogy'))
     learner.kb.hypotheses(Sign.POS).append(make_word(0b00000100, Action.R))  # "sensor 3 sees: R"
     for action in (Action.F, Action.L, Action.R):  # where sensor 1 is dark, every forward move failed
         learner.kb.hypotheses(Sign.NEG).append(make_word(0b10000000, action))
@@ -189,7 +203,7 @@ def test_analogy_ignores_negative_knowledge_that_rules_out_every_move() -> None:
 
 
 def test_analogy_answers_afresh_whenever_a_base_changes() -> None:
-    learner, _ = make(Variant.FORWARD_CLOSED_BAN_GOAL_ANALOGY)
+    learner, _ = make(on('forward', 'closed', 'ban', 'goal', 'analogy'))
     learner.set_mode(Mode.WORK, 0)
     pos, neg = learner.kb.hypotheses(Sign.POS), learner.kb.hypotheses(Sign.NEG)
     pos.append(make_word(0b01010101, Action.L))  # all four see: L (four literals off the lost state)
@@ -205,7 +219,7 @@ def test_analogy_answers_afresh_whenever_a_base_changes() -> None:
     assert learner.on_sensors(50, state).action == Action.L
 
 
-RECOVER = Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER
+RECOVER = on('forward', 'closed', 'strict', 'ban', 'goal', 'approach', 'analogy', 'recover')
 
 
 def test_recover_turns_to_the_side_where_the_line_was_last_seen_learning_nothing() -> None:
@@ -238,29 +252,29 @@ def test_recover_sends_home_only_while_learning_and_only_at_the_timeout() -> Non
     learner.homed()
     assert learner.on_sensors(400, adc(0, 0, 0, 0)).action == Action.F, "from home: the approach again"
     # Without the switch the lost state is a draw like any other.
-    learner, _ = make(Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_ANALOGY, timeout_ms=300)
+    learner, _ = make(on('forward', 'closed', 'strict', 'ban', 'goal', 'analogy'), timeout_ms=300)
     learner.on_sensors(0, adc(0, 0, 0, 0))
     assert learner.unknown_states == 1
 
 
 def test_eager_tries_forward_first_on_the_target_only() -> None:
-    eager = Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_EAGER
-    on, off = sensor_vector((False, True, False, False)), sensor_vector((False, False, True, False))
+    eager = on('forward', 'closed', 'strict', 'ban', 'goal', 'approach', 'analogy', 'recover', 'eager')
+    seen, off = sensor_vector((False, True, False, False)), sensor_vector((False, False, True, False))
     on_draws, off_draws, plain = set(), set(), set()
     for seed in range(1, 100):
         learner, _ = make(eager, seed=seed, target="P2")
-        on_draws.add(learner.draw(on))
+        on_draws.add(learner.draw(seen))
         off_draws.add(learner.draw(off))
-        plain.add(make(RECOVER, seed=seed, target="P2")[0].draw(on))
+        plain.add(make(RECOVER, seed=seed, target="P2")[0].draw(seen))
     assert on_draws == {Action.F} and len(off_draws) > 1 and len(plain) > 1
     learner, _ = make(eager, seed=3, target="P2")
-    learner.kb.hypotheses(Sign.NEG).append(make_word(on, Action.F))  # F lost the target here before
-    assert learner.draw(on) != Action.F
+    learner.kb.hypotheses(Sign.NEG).append(make_word(seen, Action.F))  # F lost the target here before
+    assert learner.draw(seen) != Action.F
 
 
-CASES = Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES
-UNTRIED = Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_UNTRIED
-NEG_CASES = Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED_NEGCASES
+CASES = on('forward', 'closed', 'strict', 'ban', 'goal', 'approach', 'analogy', 'recover', 'cases')
+UNTRIED = on('forward', 'closed', 'strict', 'ban', 'goal', 'approach', 'analogy', 'recover', 'untried')
+NEG_CASES = on('forward', 'closed', 'strict', 'ban', 'goal', 'approach', 'analogy', 'recover', 'cases', 'untried', 'negcases')
 
 
 def test_cases_acts_by_the_nearest_positive_example_only_when_no_hypothesis_answers() -> None:
@@ -308,7 +322,7 @@ def test_neg_cases_makes_the_move_of_an_exact_negative_example_invalid() -> None
 
 
 def test_wide_side_reads_the_side_only_while_two_or_more_sensors_see() -> None:
-    wide = Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED_WIDE
+    wide = on('forward', 'closed', 'strict', 'ban', 'goal', 'approach', 'analogy', 'recover', 'cases', 'untried', 'wide')
     # A 90° corner to the right: sensors 2-4 cross the line, sensor 1 at its edge goes dark last.
     corner = ((0, 1, 1, 1), (1, 1, 1, 1), (1, 0, 0, 0))
     for variant, side in ((RECOVER, Action.L), (wide, Action.R)):
@@ -325,8 +339,8 @@ def test_wide_side_reads_the_side_only_while_two_or_more_sensors_see() -> None:
 
 
 def test_crossing_reads_all_four_after_a_narrow_line_as_a_turn_to_the_other_side() -> None:
-    wide = Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED_WIDE
-    crossing = Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED_WIDE_CROSSING
+    wide = on('forward', 'closed', 'strict', 'ban', 'goal', 'approach', 'analogy', 'recover', 'cases', 'untried', 'wide')
+    crossing = on('forward', 'closed', 'strict', 'ban', 'goal', 'approach', 'analogy', 'recover', 'cases', 'untried', 'wide', 'crossing')
     # The line runs under sensors 3-4, then a segment to the left crosses the whole row.
     left_turn = ((0, 0, 1, 1), (0, 0, 0, 1), (1, 1, 1, 1), (1, 1, 1, 1), (0, 1, 1, 0))
     # Sensors 2-4 already saw the segment to the right before sensor 1 touched its end.
@@ -345,7 +359,7 @@ def test_crossing_reads_all_four_after_a_narrow_line_as_a_turn_to_the_other_side
     assert learner.on_sensors(100, adc(0, 0, 0, 0)).action == Action.R, "no narrow line just before: no turn"
 
 
-def _side_after(variant: Variant, pattern: tuple[tuple[int, int, int, int], ...], step_ms: int = 10) -> Action:
+def _side_after(variant: int, pattern: tuple[tuple[int, int, int, int], ...], step_ms: int = 10) -> Action:
     """The reflex turn of a robot in work mode that saw ``pattern``, one tick each, then nothing."""
     learner, _ = make(variant)
     learner.set_mode(Mode.WORK, 0)
@@ -354,8 +368,8 @@ def _side_after(variant: Variant, pattern: tuple[tuple[int, int, int, int], ...]
     return learner.on_sensors(step_ms * len(pattern), adc(0, 0, 0, 0)).action
 
 
-CROSSING = Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED_WIDE_CROSSING
-HOLD = Variant.FORWARD_CLOSED_STRICT_BAN_GOAL_APPROACH_ANALOGY_RECOVER_CASES_UNTRIED_WIDE_CROSSING_HOLD
+CROSSING = on('forward', 'closed', 'strict', 'ban', 'goal', 'approach', 'analogy', 'recover', 'cases', 'untried', 'wide', 'crossing')
+HOLD = on('forward', 'closed', 'strict', 'ban', 'goal', 'approach', 'analogy', 'recover', 'cases', 'untried', 'wide', 'crossing', 'hold')
 
 
 def test_crossing_hold_keeps_the_side_while_the_row_turns_off_the_segment() -> None:

@@ -74,7 +74,9 @@ def test_builtin_teacher_is_good_with_the_firmware_moves(track: str) -> None:
         (RunSpec(target="P2 AND"), "expected P1..P4"),
         (RunSpec(target="P7"), "unexpected 'P7'"),
         (RunSpec(track="no/such/track.json"), "no/such/track.json"),
-        (RunSpec(variant="best"), "variant 'best' is not one of paper"),
+        (RunSpec(variant="best"), "'best' is neither a preset nor a feature; allowed presets: default, paper"),
+        (RunSpec(variant="default+wings"), "'wings' is not a feature; allowed features: forward, retreat"),
+        (RunSpec(variant="default-analogy"), "'cases' needs 'analogy'"),
         (RunSpec(mode="dream"), "mode 'dream'"),
     ],
 )

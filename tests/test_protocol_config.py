@@ -24,27 +24,27 @@ LAYOUT = [
     (4, 1, "version"),
     (5, 2, "length"),
     (7, 1, "boot_mode"),
-    (8, 1, "variant"),
-    (9, 1, "conflict"),
-    (10, 2, "target_table"),
-    (12, 40, "target_text"),
-    (52, 4, "seed"),
-    (56, 2, "timeout_ms"),
-    (58, 1, "control_period_ms"),
-    (59, 2, "telemetry_period_ms"),
-    (61, 8, "threshold_on"),
-    (69, 8, "threshold_off"),
-    (77, 16, "pwm"),
-    (93, 8, "capacity"),
-    (101, 4, "crc32"),
+    (8, 4, "features"),
+    (12, 1, "conflict"),
+    (13, 2, "target_table"),
+    (15, 40, "target_text"),
+    (55, 4, "seed"),
+    (59, 2, "timeout_ms"),
+    (61, 1, "control_period_ms"),
+    (62, 2, "telemetry_period_ms"),
+    (64, 8, "threshold_on"),
+    (72, 8, "threshold_off"),
+    (80, 16, "pwm"),
+    (96, 8, "capacity"),
+    (104, 4, "crc32"),
 ]
 OFFSET = {name: off for off, _, name in LAYOUT}
-SIGNED_END = 101
+SIGNED_END = 104
 
 # A config where every field differs from the defaults.
 SAMPLE = FirmwareConfig(
     boot_mode=2,
-    variant=0,
+    features=0b101,
     conflict=3,
     target="NOT P1 AND (P2 OR P3)",
     seed=0xA1B2C3D4,
@@ -85,29 +85,29 @@ def test_layout_table_is_contiguous_and_matches_image_size():
     for off, size, _ in LAYOUT:
         assert off == pos
         pos += size
-    assert pos == IMAGE_SIZE == 105
+    assert pos == IMAGE_SIZE == 108
     assert len(FirmwareConfig().to_image()) == IMAGE_SIZE
 
 
 def test_every_field_sits_at_its_documented_offset():
     img = SAMPLE.to_image()
     assert img[0:4] == b"DJCF" == CONFIG_MAGIC
-    assert img[4] == 1 == CONFIG_VERSION
-    assert struct.unpack_from("<H", img, 5) == (105,)
-    assert img[7:10] == bytes([2, 0, 3])
+    assert img[4] == 2 == CONFIG_VERSION
+    assert struct.unpack_from("<H", img, 5) == (108,)
+    assert img[7] == 2 and struct.unpack_from("<I", img, 8) == (0b101,) and img[12] == 3
     # NOT P1 AND (P2 OR P3): masks with bit0 clear and bit1 or bit2 set.
-    assert struct.unpack_from("<H", img, 10) == (0x5454,)
+    assert struct.unpack_from("<H", img, 13) == (0x5454,)
     text = b"NOT P1 AND (P2 OR P3)"
-    assert img[12:52] == text + bytes(TARGET_TEXT_SIZE - len(text))
-    assert struct.unpack_from("<I", img, 52) == (0xA1B2C3D4,)
-    assert struct.unpack_from("<H", img, 56) == (1234,)
-    assert img[58] == 20
-    assert struct.unpack_from("<H", img, 59) == (500,)
-    assert struct.unpack_from("<4H", img, 61) == (700, 710, 720, 730)
-    assert struct.unpack_from("<4H", img, 69) == (300, 310, 320, 730)
-    assert struct.unpack_from("<8h", img, 77) == (200, 201, -200, -201, -50, 180, 180, -50)
-    assert struct.unpack_from("<4H", img, 93) == (10, 20, 30, 1024)
-    assert struct.unpack_from("<I", img, 101) == (zlib.crc32(img[:101]),)
+    assert img[15:55] == text + bytes(TARGET_TEXT_SIZE - len(text))
+    assert struct.unpack_from("<I", img, 55) == (0xA1B2C3D4,)
+    assert struct.unpack_from("<H", img, 59) == (1234,)
+    assert img[61] == 20
+    assert struct.unpack_from("<H", img, 62) == (500,)
+    assert struct.unpack_from("<4H", img, 64) == (700, 710, 720, 730)
+    assert struct.unpack_from("<4H", img, 72) == (300, 310, 320, 730)
+    assert struct.unpack_from("<8h", img, 80) == (200, 201, -200, -201, -50, 180, 180, -50)
+    assert struct.unpack_from("<4H", img, 96) == (10, 20, 30, 1024)
+    assert struct.unpack_from("<I", img, 104) == (zlib.crc32(img[:104]),)
 
 
 def test_default_round_trip():
@@ -115,7 +115,7 @@ def test_default_round_trip():
     img = cfg.to_image()
     assert FirmwareConfig.from_image(img) == cfg
     assert FirmwareConfig.from_image(img).to_image() == img
-    assert struct.unpack_from("<H", img, 10) == (cfg.target_table,)
+    assert struct.unpack_from("<H", img, 13) == (cfg.target_table,)
 
 
 def test_sample_round_trip():
@@ -146,7 +146,7 @@ def valid_configs(draw) -> FirmwareConfig:
     side = st.integers(-255, 255)
     return FirmwareConfig(
         boot_mode=draw(st.integers(0, 3)),
-        variant=0,
+        features=draw(st.sampled_from([0, 0b1, 0b11, 0b1111101, 0b11_1111_1111_1111_1101])),
         conflict=draw(st.integers(0, 3)),
         target=draw(targets),
         seed=draw(st.integers(0, 0xFFFFFFFF)),
@@ -165,7 +165,7 @@ def valid_configs(draw) -> FirmwareConfig:
 def test_random_valid_configs_round_trip(cfg):
     img = cfg.to_image()
     assert len(img) == IMAGE_SIZE
-    assert struct.unpack_from("<I", img, 101) == (zlib.crc32(img[:101]),)
+    assert struct.unpack_from("<I", img, 104) == (zlib.crc32(img[:104]),)
     assert FirmwareConfig.from_image(img) == cfg
 
 
@@ -205,7 +205,7 @@ def test_wrong_magic_is_bad_image(offset, value):
     assert err.nack == NackCode.BAD_IMAGE and "magic" in str(err)
 
 
-@pytest.mark.parametrize("version", [0, 2, 255])
+@pytest.mark.parametrize("version", [0, 1, 3, 255])
 def test_wrong_version_is_bad_image(version):
     err = rejected(patched(SAMPLE.to_image(), 4, "<B", version))
     assert err.nack == NackCode.BAD_IMAGE and "version" in str(err)
@@ -229,23 +229,24 @@ def test_wrong_image_size_is_bad_image(size):
 OUT_OF_RANGE = [
     # (name, offset, struct format, value, text the message must name)
     ("boot_mode 4", 7, "<B", 4, "boot_mode"),
-    ("variant 200", 8, "<B", 200, "variant"),
-    ("conflict 4", 9, "<B", 4, "conflict"),
-    ("target_table", 10, "<H", 0x1234, "target_table"),
-    ("timeout 49", 56, "<H", 49, "timeout_ms"),
-    ("timeout 60001", 56, "<H", 60001, "timeout_ms"),
-    ("control period 0", 58, "<B", 0, "control_period_ms"),
-    ("control period 101", 58, "<B", 101, "control_period_ms"),
-    ("telemetry 60001", 59, "<H", 60001, "telemetry_period_ms"),
-    ("threshold_on[1] 1024", 61, "<H", 1024, "threshold_on[1]"),
-    ("threshold_on[4] 65535", 67, "<H", 0xFFFF, "threshold_on[4]"),
-    ("threshold_off[2] 1024", 71, "<H", 1024, "threshold_off[2]"),
-    ("threshold_off[3] above on", 73, "<H", 721, "threshold_off[3]"),
-    ("pwm F left 256", 77, "<h", 256, "pwm[F].left"),
-    ("pwm B right -256", 83, "<h", -256, "pwm[B].right"),
-    ("pwm R right 32767", 91, "<h", 32767, "pwm[R].right"),
-    ("capacity 0", 93, "<H", 0, "capacity.examples_pos"),
-    ("capacity 1025", 99, "<H", 1025, "capacity.hypotheses_neg"),
+    ("feature bit 31", 8, "<I", 1 << 31, "features"),
+    ("hold without crossing", 8, "<I", 1 << 17 | 1 << 10, "crossing"),
+    ("conflict 4", 12, "<B", 4, "conflict"),
+    ("target_table", 13, "<H", 0x1234, "target_table"),
+    ("timeout 49", 59, "<H", 49, "timeout_ms"),
+    ("timeout 60001", 59, "<H", 60001, "timeout_ms"),
+    ("control period 0", 61, "<B", 0, "control_period_ms"),
+    ("control period 101", 61, "<B", 101, "control_period_ms"),
+    ("telemetry 60001", 62, "<H", 60001, "telemetry_period_ms"),
+    ("threshold_on[1] 1024", 64, "<H", 1024, "threshold_on[1]"),
+    ("threshold_on[4] 65535", 70, "<H", 0xFFFF, "threshold_on[4]"),
+    ("threshold_off[2] 1024", 74, "<H", 1024, "threshold_off[2]"),
+    ("threshold_off[3] above on", 76, "<H", 721, "threshold_off[3]"),
+    ("pwm F left 256", 80, "<h", 256, "pwm[F].left"),
+    ("pwm B right -256", 86, "<h", -256, "pwm[B].right"),
+    ("pwm R right 32767", 94, "<h", 32767, "pwm[R].right"),
+    ("capacity 0", 96, "<H", 0, "capacity.examples_pos"),
+    ("capacity 1025", 102, "<H", 1025, "capacity.hypotheses_neg"),
 ]
 
 
@@ -255,7 +256,7 @@ OUT_OF_RANGE = [
 def test_out_of_range_field_with_valid_crc_is_bad_image(offset, fmt, value, field):
     img = SAMPLE.to_image()
     bad = patched(img, offset, fmt, value)
-    assert zlib.crc32(bad[:101]) == struct.unpack_from("<I", bad, 101)[0]
+    assert zlib.crc32(bad[:104]) == struct.unpack_from("<I", bad, 104)[0]
     err = rejected(bad)
     assert err.nack == NackCode.BAD_IMAGE
     assert field in str(err)
@@ -268,7 +269,7 @@ def test_out_of_range_field_with_valid_crc_is_bad_image(offset, fmt, value, fiel
 )
 def test_bad_target_text_with_valid_crc_is_bad_image(text):
     img = bytearray(SAMPLE.to_image())
-    img[12:52] = text + bytes(40 - len(text))
+    img[15:55] = text + bytes(40 - len(text))
     err = rejected(resign(img))
     assert err.nack == NackCode.BAD_IMAGE
 
@@ -276,22 +277,23 @@ def test_bad_target_text_with_valid_crc_is_bad_image(text):
 def test_target_table_must_match_the_text():
     # "P2" with the table of "P3": well-formed, but T would not be what the text says.
     img = FirmwareConfig(target="P2").to_image()
-    err = rejected(patched(img, 10, "<H", 0xF0F0))
+    err = rejected(patched(img, 13, "<H", 0xF0F0))
     assert err.nack == NackCode.BAD_IMAGE and "target_table" in str(err)
 
 
 def test_patch_back_to_valid_is_accepted():
     # The patching helper itself: restoring a field and re-signing gives a valid image.
     img = SAMPLE.to_image()
-    assert patched(img, 56, "<H", 1234) == img
-    assert FirmwareConfig.from_image(patched(img, 56, "<H", 60000)).timeout_ms == 60000
+    assert patched(img, 59, "<H", 1234) == img
+    assert FirmwareConfig.from_image(patched(img, 59, "<H", 60000)).timeout_ms == 60000
 
 
 # --- validation before an image is built ----------------------------------------------
 
 BAD_CONFIGS = [
     ("boot_mode", dict(boot_mode=4)),
-    ("variant", dict(variant=200)),
+    ("features", dict(features=1 << 31)),
+    ("needs", dict(features=1 << 7)),
     ("conflict", dict(conflict=-1)),
     ("target", dict(target="P1 XOR P2")),
     ("target", dict(target="P1 OR P2 OR P3 OR P4 OR P1 OR P2 OR P3 OR P4")),  # 44 characters

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from host.presets import canonical
+
 import json
 from pathlib import Path
 
@@ -27,7 +29,7 @@ def test_regenerate_writes_the_page_from_runs_and_resumes(tmp_path: Path) -> Non
     for r in runs:
         assert f"{r['result']}" in text
     assert "## 1. The paper's method" in text and "11223344 FBLR" in text
-    assert "| retreat_closed_ban_goal_approach | P2 | ring |" in text, "the lost-state study has its table"
+    assert f"| {canonical('retreat_closed_ban_goal_approach')} | P2 | ring |" in text, "the lost-state study has its table"
     block = read_block(readme.read_text(), "learning")
     paper_good = sum(r["result"] == "good" for r in runs if r["variant"] == "paper" and r["target"] == "P2"
                      and r["mode"] == "rl")
@@ -52,7 +54,7 @@ def test_the_baseline_cache_tells_djsm_variants_apart(tmp_path: Path) -> None:
         plan = Plan(baseline_seeds=1, tracks=(RING,), budgets=(5.0,), recommended=variant)
         logged.clear()
         text = _baseline_section(plan, 1, logged.append, tmp_path)
-        assert f"DJSM variant {variant}" in text
+        assert f"DJSM variant {canonical(variant)}" in text
     assert not logged, "a variant measured before is not run again"
     rows = [json.loads(line) for line in (tmp_path / "baseline.jsonl").read_text().splitlines()]
-    assert sorted(r.get("variant", "-") for r in rows if r["method"] == "djsm") == ["forward"] * 2 + ["paper"] * 2
+    assert sorted(r.get("variant", "-") for r in rows if r["method"] == "djsm") == ["forward"] * 2 + ["paper"] * 2, "stored as spelled; keyed by features"

@@ -13,7 +13,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from ..baseline import DEFAULT_BUDGETS, format_table, make_tasks, map_tasks, parse_budgets, summarise
 from ..experiment import DEFAULT_TRACK, DEFAULT_VARIANT, RunSpec
 from ..qlearning import QParams
-from .common import VARIANTS, require_at_least_one, write_json
+from .common import add_variant_option, require_at_least_one, write_json
 
 NAME = "baseline"
 HELP = "DJSM against tabular Q-learning (Gymnasium env) at equal budgets of simulated training time"
@@ -26,7 +26,7 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seeds", type=int, required=True, help="number of seeds per method and budget (seeds 1..N)")
     p.add_argument("--budgets", default=",".join(f"{b:g}" for b in DEFAULT_BUDGETS),
                    help="training budgets, simulated seconds, comma-separated (default %(default)s)")
-    p.add_argument("--variant", default=DEFAULT_VARIANT, choices=VARIANTS, help="DJSM variant")
+    add_variant_option(p)
     p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
     p.add_argument("--json", metavar="FILE", help="write the summary and every run as JSON to FILE")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

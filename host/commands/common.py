@@ -7,14 +7,13 @@ import json
 from pathlib import Path
 from typing import Any
 
-from protocol import ConflictPolicy, Variant
+from protocol import ConflictPolicy
 from sim import BUILTIN_TRACKS
 
 from ..doc_blocks import read_text
 from ..errors import UsageError
 from ..experiment import DEFAULT_MAX_TRAIN_LAPS, DEFAULT_MAX_TRAIN_S, DEFAULT_TRACK, DEFAULT_VARIANT, RUN_MODES, RunSpec
 
-VARIANTS = [v.name.lower() for v in Variant]
 CONFLICTS = [c.name.lower() for c in ConflictPolicy]
 
 
@@ -23,7 +22,7 @@ def add_run_options(p: argparse.ArgumentParser, target_required: bool = False) -
                    help="target expression T over P1..P4 with NOT/AND/OR (default P2)")
     p.add_argument("--track", default=DEFAULT_TRACK,
                    help=f"built-in track ({', '.join(BUILTIN_TRACKS)}) or a track JSON file (default {DEFAULT_TRACK})")
-    p.add_argument("--variant", default=DEFAULT_VARIANT, choices=VARIANTS, help="DJSM variant")
+    add_variant_option(p)
     p.add_argument("--mode", default="rl", choices=RUN_MODES, help="learn by reinforcement or from the teacher")
     p.add_argument("--conflict", default="specific", choices=CONFLICTS, help="conflict policy of work mode")
     p.add_argument("--max-train-s", type=float, default=DEFAULT_MAX_TRAIN_S,
@@ -31,6 +30,12 @@ def add_run_options(p: argparse.ArgumentParser, target_required: bool = False) -
     p.add_argument("--max-train-laps", type=float, default=DEFAULT_MAX_TRAIN_LAPS,
                    help="also stop training after this many laps of progress (default %(default)s; 0: no such cap)")
     p.add_argument("--json", metavar="FILE", help="write the result as JSON to FILE")
+
+
+def add_variant_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--variant", default=DEFAULT_VARIANT, metavar="PRESET[+F|-F...]",
+                   help="DJSM variant: a preset (default, paper, ...) with optional +feature/-feature terms, "
+                        "e.g. paper+ban+closed; 'djsm variants' lists them (default %(default)s)")
 
 
 def spec_from(args: argparse.Namespace, seed: int) -> RunSpec:

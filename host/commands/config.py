@@ -19,8 +19,8 @@ HELP = "the robot's config file: init, build (to .bin / .hex), show (read back f
 
 def register(p: argparse.ArgumentParser) -> None:
     sub = p.add_subparsers(dest="config_command", required=True, metavar="{init,build,show}")
-    init = sub.add_parser("init", help="write the factory defaults as a documented config file",
-                          description="Write the factory defaults as a documented TOML config file.")
+    init = sub.add_parser("init", help="write the defaults (djsm run's variant) as a documented config file",
+                          description="Write the defaults (the factory image's, with djsm run's variant) as a documented TOML config file.")
     init.add_argument("-o", "--output", metavar="FILE", help="write to FILE (default: print)")
     init.set_defaults(config_handler=_init)
 
@@ -45,7 +45,8 @@ def main(args: argparse.Namespace) -> int:
 
 
 def _init(args: argparse.Namespace) -> int:
-    text = config_file.format_config(FirmwareConfig())
+    # The defaults of a file: the factory image's, but the variant djsm run uses.
+    text = config_file.format_config(config_file.loads_config(""))
     if args.output:
         path = Path(args.output)
         if path.exists():
@@ -54,7 +55,7 @@ def _init(args: argparse.Namespace) -> int:
             path.write_text(text)
         except OSError as exc:
             raise UsageError(f"cannot write {path}: {exc.strerror}") from exc
-        print(f"wrote the factory defaults to {path}")
+        print(f"wrote the defaults to {path}")
     else:
         sys.stdout.write(text)
     return 0

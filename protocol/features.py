@@ -1,0 +1,99 @@
+"""The feature switches of the config image: which ideas the DJSM runtime switches on.
+
+The image carries a 32-bit field, one bit a switch (DESIGN sections 4 and 6); the
+firmware reads switches and knows no names of variants.  ``FEATURES`` below is the one
+table of the bits (bit, name, the switches it needs, what it changes) and
+``djsm variants`` prints it; presets, named sets of switches, live on the host.
+``paper`` is the image with every bit clear.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Iterable, Mapping
+
+from .enums import NackCode
+from .errors import ConfigImageError
+
+
+@dataclasses.dataclass(frozen=True)
+class FeatureBit:
+    """One switch: its bit in the image, its name, the switches it needs, what it does."""
+
+    bit: int
+    name: str
+    summary: str
+    needs: tuple[str, ...] = ()
+
+    @property
+    def mask(self) -> int:
+        return 1 << self.bit
+
+
+#: Every switch, in bit order.  A bit once published keeps its number and meaning.
+FEATURES: tuple[FeatureBit, ...] = (
+    FeatureBit(0, "forward", "an unknown state draws among F, L, R only (no B)"),
+    FeatureBit(1, "retreat", "with no sensor on the line, B may be drawn too", ("forward",)),
+    FeatureBit(2, "ban", "JSM ban on counterexamples: a hypothesis embedded in an example of the other "
+                         "sign with its action is retracted"),
+    FeatureBit(3, "closed", "the outcome of a rule's action is classified by rules 1-5 too, not only draws"),
+    FeatureBit(4, "goal", "rule 5 only off the target: a state that keeps T for the timeout is a "
+                          "(+)example"),
+    FeatureBit(5, "strict", "rule 3 negative: an action that loses the target is a (-)example"),
+    FeatureBit(6, "analogy", "work mode: an uncovered state takes the action of the nearest (+)hypothesis"),
+    FeatureBit(7, "always", "the nearest (+)hypothesis acts while learning too", ("analogy",)),
+    FeatureBit(8, "patient", "a draw off the target is held through off-target states until T or the "
+                             "timeout"),
+    FeatureBit(9, "approach", "after home, drive F until a sensor sees the line, learning nothing "
+                              "(scripted: not knowledge)"),
+    FeatureBit(10, "recover", "no sensor sees the line: a reflex turns to where it was last seen "
+                              "(scripted: not knowledge)"),
+    FeatureBit(11, "eager", "an unknown state on the target tries F first"),
+    FeatureBit(12, "cases", "no (+)hypothesis answers: the nearest (+)example does", ("analogy",)),
+    FeatureBit(13, "untried", "a draw first takes a move never tried in exactly this state"),
+    FeatureBit(14, "negcases", "an exact (-)example makes its move invalid in its state"),
+    FeatureBit(15, "wide", "the side of the line is read only while two or more sensors see it",
+               ("recover",)),
+    FeatureBit(16, "crossing", "all four sensors seeing after at most two: the line turns the other way",
+               ("recover",)),
+    FeatureBit(17, "hold", "the side a crossing gives is held while the row leaves the segment",
+               ("crossing",)),
+)
+
+BY_NAME: Mapping[str, FeatureBit] = {f.name: f for f in FEATURES}
+#: Every bit a switch uses: an image with any other bit set is refused.
+KNOWN_MASK = sum(f.mask for f in FEATURES)
+
+
+def feature_names(bits: int) -> tuple[str, ...]:
+    """The names of the switches set in ``bits``, sorted."""
+    return tuple(sorted(f.name for f in FEATURES if bits & f.mask))
+
+
+def feature_bits(names: Iterable[str]) -> int:
+    """The bit field of these switch names (ConfigImageError for an unknown one)."""
+    bits = 0
+    for name in names:
+        try:
+            bits |= BY_NAME[name].mask
+        except KeyError:
+            raise ConfigImageError(
+                f"feature {name!r} is unknown; allowed: {', '.join(f.name for f in FEATURES)}", NackCode.BAD_IMAGE
+            ) from None
+    return bits
+
+
+def check_features(bits: int) -> None:
+    """ConfigImageError(BAD_IMAGE) for a bit no switch has, or a switch without one it needs."""
+    if not isinstance(bits, int) or bits < 0 or bits & ~KNOWN_MASK:
+        raise ConfigImageError(
+            f"features=0x{bits:08X} sets a bit no switch has; known bits 0x{KNOWN_MASK:08X}"
+            if isinstance(bits, int) and bits >= 0 else f"features={bits!r} is not a bit field",
+            NackCode.BAD_IMAGE,
+        )
+    for f in FEATURES:
+        if bits & f.mask:
+            for need in f.needs:
+                if not bits & BY_NAME[need].mask:
+                    raise ConfigImageError(f"feature {f.name!r} needs {need!r}, which is not set",
+                                           NackCode.BAD_IMAGE)
