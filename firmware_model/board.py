@@ -51,7 +51,7 @@ from protocol import (
 )
 from protocol.config_image import IMAGE_SIZE
 from protocol.limits import MAX_KB_ITEMS, PROTO_VERSION
-from protocol.words import C_BITS, C_MASK, S_MASK, miss_bit, see_bit
+from protocol.words import word_problem
 
 from . import memory_map as mm
 from .errors import FlashError
@@ -65,24 +65,6 @@ FW_VERSION = 0x0100  # 1.0
 
 #: Commands that change config or knowledge: refused (BUSY) while the robot learns.
 _IDLE_ONLY = frozenset({MsgType.CFG_BEGIN, MsgType.KB_CLEAR, MsgType.KB_WRITE, MsgType.KB_SAVE})
-
-
-_SEE_MISS = tuple((see_bit(k), miss_bit(k)) for k in range(1, 5))
-
-
-def _valid_word(word: int, example: bool) -> bool:
-    """Whether a DJSM table may hold ``word``: one action bit, no sensor read as both
-    ``01`` and ``10``, and a sensor part that says something (all four sensors for an
-    example, at least one for a hypothesis)."""
-    if (word & C_MASK) not in (1, 2, 4, 8):
-        return False
-    s = (word >> C_BITS) & S_MASK
-    stated = 0
-    for see, miss in _SEE_MISS:
-        if s & see and s & miss:
-            return False
-        stated += bool(s & (see | miss))
-    return stated == 4 if example else stated > 0
 
 
 @dataclasses.dataclass
@@ -342,7 +324,7 @@ class Board:
         sign = Sign.POS if msg.table in (KbTable.POS_EXAMPLES, KbTable.POS_HYPOTHESES) else Sign.NEG
         is_example = msg.table in (KbTable.POS_EXAMPLES, KbTable.NEG_EXAMPLES)
         # All words are checked before any is stored, so a bad one changes nothing.
-        if not all(_valid_word(word, is_example) for word in msg.words):
+        if any(word_problem(word, is_example) for word in msg.words):
             self._nack(frame, NackCode.OUT_OF_RANGE)
             return
         for word in msg.words:

@@ -1,7 +1,7 @@
 """The DJSM knowledge base: fact bases P(+), P(-) and their hypotheses.
 
 A hypothesis is the AND of two or more examples of the same sign and the same action,
-with a non-empty sensor part.  Adding an example ``e`` to a base with examples E and
+with a non-empty state part (sensor bits, and the memory pairs of variants with memory).  Adding an example ``e`` to a base with examples E and
 hypotheses H adds ``{e & x : x in E u H}`` (the incremental closure): every new
 intersection involving ``e`` is ``e`` AND some earlier intersection or example.
 """
@@ -12,7 +12,7 @@ import dataclasses
 from collections.abc import Callable, Sequence
 
 from protocol import KbTable, Sign
-from protocol.words import C_BITS, C_MASK, S_MASK
+from protocol.words import C_BITS, C_MASK
 
 from .tables import WordTable
 
@@ -82,7 +82,7 @@ class KnowledgeBase:
         for source in (examples, hyps):
             for i in range(source.count):
                 h = word & source[i]
-                if not (h & C_MASK) or not ((h >> C_BITS) & S_MASK) or h in hyps:
+                if not (h & C_MASK) or not (h >> C_BITS) or h in hyps:
                     continue
                 if counter is not None and _embedded_in_any(h, counter):
                     continue

@@ -35,7 +35,8 @@ from protocol import (
     Sign,
     Source,
 )
-from protocol.words import C_BITS, C_MASK, S_MASK, action_bit, make_word, seen_mask, sensor_vector, word_action
+from protocol.words import (C_BITS, C_MASK, S_MASK, STATE_MASK, action_bit, make_word, memory_pair, seen_mask,
+                            sensor_vector, word_action)
 
 from .knowledge import KnowledgeBase
 from .rng import XorShift32
@@ -120,6 +121,14 @@ class Learner:
         self.wide_side = features.wide_side
         self.crossing = features.crossing
         self.crossing_hold = features.crossing_hold
+        self.exact = features.exact
+        #: Where each memory pair sits in the state (0: the variant has no such pair).
+        self.side_pair = features.memory.index("side") + 1 if "side" in features.memory else 0
+        self.sighted_pair = features.memory.index("sighted") + 1 if "sighted" in features.memory else 0
+        #: The side of the line is tracked by the reflex or for the memory pair.
+        self.track_side = self.recover or bool(self.side_pair)
+        #: Memory pair sighted: the line was in sight since home or the start of the mode.
+        self.sighted = False
         #: Variant crossing: which sensors saw the line at the last tick (0: none); with
         #: crossing_hold, also what the crossing noted (the bits above the four).
         self.last_seen = 0
@@ -150,6 +159,7 @@ class Learner:
         self.lost_t0 = NONE
         self.line_side = Action.R  # each start of work mode knows only what it sees
         self.last_seen = 0
+        self.sighted = False
         self.waiting_home = False
         self.emit(Event(t_ms, EventKind.MODE, 0, mode, 0))
 
@@ -160,6 +170,7 @@ class Learner:
         self.approaching = self.approach
         self.lost_t0 = NONE
         self.last_seen = 0
+        self.sighted = False
 
     def _clear_hold(self) -> None:
         self.hold_s = NONE
@@ -179,12 +190,7 @@ class Learner:
         if self.waiting_home:
             return self._drive(t_ms, Action.STOP, Source.WAITING_HOME)
         learning = mode == Mode.LEARN_RL
-        if self.recover and s != LINE_LOST:
-            self._note_side(s)
-        elif self.crossing_hold:
-            self.last_seen &= _SEEN_BITS  # a hold ends with the line lost; the last pattern stays
-        elif self.crossing:
-            self.last_seen = 0
+        self._remember(s)
         if learning and self.approaching:
             if self.lost_t0 == NONE:
                 self.lost_t0 = t_ms
@@ -192,6 +198,9 @@ class Learner:
                 return self._drive(t_ms, Action.F, Source.RANDOM)
             self.approaching = False  # the line is in sight (or F did not find it): learning starts
             self.lost_t0 = NONE
+        lost = s == LINE_LOST
+        if self.side_pair or self.sighted_pair:
+            s |= self._memory()  # from here on S is the whole state, memory pairs included
         if self.hold_s != NONE:
             random_hold = self.hold_source == Source.RANDOM
             judged = learning and (random_hold or self.closed)
@@ -217,7 +226,7 @@ class Learner:
                 self._clear_hold()  # work mode: draw again, nobody to send home
             elif random_hold:
                 return self._drive(t_ms, self.hold_action, Source.RANDOM)
-        if self.recover and s == LINE_LOST:
+        if self.recover and lost:
             return self._recover(t_ms, learning)
         action = self.decide(s)
         if action:
@@ -238,6 +247,27 @@ class Learner:
         self.hold_s, self.hold_action, self.hold_t0 = s, action, t_ms
         self.hold_source = Source.RANDOM
         return self._drive(t_ms, action, Source.RANDOM)
+
+    def _remember(self, s: int) -> None:
+        """Keep what the memory pairs and the reflex read from earlier ticks."""
+        if s != LINE_LOST:
+            self.sighted = True
+        if self.track_side and s != LINE_LOST:
+            self._note_side(s)
+        elif self.crossing_hold:
+            self.last_seen &= _SEEN_BITS  # a hold ends with the line lost; the last pattern stays
+        elif self.crossing:
+            self.last_seen = 0
+
+    def _memory(self) -> int:
+        """The state bits of the memory pairs (DESIGN section 4): facts kept from earlier
+        ticks, coded like a sensor, ``01`` when the fact holds."""
+        bits = 0
+        if self.side_pair:
+            bits |= memory_pair(self.side_pair, self.line_side == Action.L)
+        if self.sighted_pair:
+            bits |= memory_pair(self.sighted_pair, self.sighted)
+        return bits
 
     def _on_the_way(self, s: int, random_hold: bool) -> bool:
         """Variant ``patient``: a draw that left one off-target state for another is
@@ -310,6 +340,8 @@ class Learner:
         """Teacher mode: the teacher's action is a (+)example and is driven."""
         self.t_ms = t_ms
         s = self.sensors.update(adc)
+        self._remember(s)
+        s |= self._memory()
         if action != Action.STOP:
             # Duplicates are the rule here (one TEACH per tick): report only news.
             self._store(Sign.POS, make_word(s, action), 0, t_ms, report_duplicate=False)
@@ -322,13 +354,19 @@ class Learner:
     # --- DJSM -------------------------------------------------------------------
 
     def decide(self, s: int) -> int:
-        """The action of the embedded (+)hypotheses under the conflict policy, or 0."""
+        """The action of the embedded (+)hypotheses under the conflict policy, or 0
+        (variant ``exact``: first the one action of the (+)examples of exactly S that no
+        (-)example of S contradicts)."""
+        if self.exact:
+            bits = self._exact_bits(Sign.POS, s) & ~self._exact_bits(Sign.NEG, s)
+            if bits and bits & (bits - 1) == 0:
+                return word_action(bits)
         best_word = best_rank = 0
         votes = [0, 0, 0, 0, 0]
         embedded = []
         policy = self.conflict
         for h in self.kb.hypotheses(Sign.POS):
-            hs = (h >> C_BITS) & S_MASK
+            hs = (h >> C_BITS) & STATE_MASK
             if hs & s != hs:
                 continue
             if policy == ConflictPolicy.FIRST:
@@ -385,8 +423,8 @@ class Learner:
             action = word_action(h)
             if invalid & action_bit(action):
                 continue
-            hs = (h >> C_BITS) & S_MASK
-            distance = _popcount(hs & ~s & S_MASK)
+            hs = (h >> C_BITS) & STATE_MASK
+            distance = _popcount(hs & ~s & STATE_MASK)
             if distance < best_distance:
                 best_distance, best_action = distance, action
         return best_action
@@ -395,7 +433,7 @@ class Learner:
         """C bits of the embedded (-)hypotheses: actions that led nowhere before."""
         bits = 0
         for h in self.kb.hypotheses(Sign.NEG):
-            hs = (h >> C_BITS) & S_MASK
+            hs = (h >> C_BITS) & STATE_MASK
             if hs & s == hs:
                 bits |= h & C_MASK
         if self.neg_cases:
@@ -409,7 +447,7 @@ class Learner:
         so learning can go on (documented in docs/djsm.md).  Variant ``untried``: while
         learning, the moves with no example in exactly S come first.
         """
-        moves = self.lost_moves if s == LINE_LOST and self.lost_moves else self.moves
+        moves = self.lost_moves if s & S_MASK == LINE_LOST and self.lost_moves else self.moves
         if self.untried and self.mode == Mode.LEARN_RL:
             tried = self._exact_bits(Sign.POS, s) | self._exact_bits(Sign.NEG, s)
             fresh = [a for a in moves if not tried & action_bit(a)]
@@ -425,7 +463,7 @@ class Learner:
         """C bits of the ``sign`` examples stored for exactly S."""
         bits = 0
         for w in self.kb.examples(sign):
-            if (w >> C_BITS) & S_MASK == s:
+            if (w >> C_BITS) & STATE_MASK == s:
                 bits |= w & C_MASK
         return bits
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 
 from protocol import Action
-from protocol.features import BY_NAME
+from protocol.features import BY_NAME, memory_pairs
 
 
 @dataclasses.dataclass(frozen=True)
@@ -71,6 +71,13 @@ class Features:
     #: segment, a row that tilted onto it (three sensors first) turns to the side the
     #: line grew on, and a loss of sight shorter than CROSSING_GAP_MS forgets nothing.
     crossing_hold: bool = False
+    #: Memory pairs in the state, pair 1 first: ``side`` (the line was last seen on the
+    #: left) and ``sighted`` (the line was seen since home or the start of the mode).
+    #: Each is a fact the firmware keeps; what to do with it is learned.
+    memory: tuple[str, ...] = ()
+    #: The (+)example of exactly S acts before the hypotheses: the most specific thing
+    #: known of the state (a teacher's single example is no JSM hypothesis).
+    exact: bool = False
 
 
 FORWARD_MOVES = (Action.F, Action.L, Action.R)
@@ -103,4 +110,6 @@ def features_of(bits: int) -> Features:
         wide_side=_on(bits, "wide"),
         crossing=_on(bits, "crossing"),
         crossing_hold=_on(bits, "hold"),
+        memory=memory_pairs(bits),
+        exact=_on(bits, "exact"),
     )

@@ -6,23 +6,39 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-from protocol.words import ACTION_HEADER, SENSOR_HEADER, format_word
+from protocol.features import MEMORY_FEATURES
+from protocol.words import ACTION_HEADER, MEMORY_HEADERS, SENSOR_HEADER, format_word, parse_word
 
 LABEL_WIDTH = 12
 
 
-def format_kb(positive: Sequence[int], negative: Sequence[int], result: str | None = None) -> str:
-    """Rows of ``SSSSSSSS CCCC`` under the ``11223344 FBLR`` header, (+) then (-)."""
-    lines = [f"{'':<{LABEL_WIDTH}}{SENSOR_HEADER} {ACTION_HEADER}"]
+def format_kb(positive: Sequence[int], negative: Sequence[int], result: str | None = None,
+              memory: Sequence[str] = ()) -> str:
+    """Rows of ``SSSSSSSS CCCC`` under the ``11223344 FBLR`` header, (+) then (-); with
+    memory pairs (``memory``: what each remembers, pair 1 first) ``SSSSSSSS MM CCCC``
+    under ``11223344 LL FBLR``."""
+    header = "".join(MEMORY_HEADERS[m] for m in memory)
+    lines = [f"{'':<{LABEL_WIDTH}}{SENSOR_HEADER} {header + ' ' if header else ''}{ACTION_HEADER}"]
     for sign, words in (("(+)", positive), ("(-)", negative)):
         if not words:
             lines.append(f"{sign:<{LABEL_WIDTH}}{'(none)'}")
         for i, word in enumerate(words):
             label = sign if i == 0 else ("hypotheses" if i == 1 else "")
-            lines.append(f"{label:<{LABEL_WIDTH}}{format_word(word)}")
+            lines.append(f"{label:<{LABEL_WIDTH}}{format_word(word, len(memory))}")
     if result is not None:
         lines.append(f"{'result':<{LABEL_WIDTH}}{result}")
     return "\n".join(lines)
+
+
+def memory_of(run: dict[str, Any]) -> tuple[str, ...]:
+    """The memory pairs of a run's state, from its ``features`` (none in older runs)."""
+    return tuple(m for m in MEMORY_FEATURES if m in run.get("features", ()))
+
+
+def format_run_kb(run: dict[str, Any], with_result: bool = True) -> str:
+    """The hypotheses of a run's JSON as the paper's table, with its verdict."""
+    return format_kb([parse_word(w) for w in run["positive"]], [parse_word(w) for w in run["negative"]],
+                     run["result"] if with_result else None, memory_of(run))
 
 
 def summary_line(result: dict[str, Any]) -> str:

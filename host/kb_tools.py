@@ -42,7 +42,7 @@ from protocol import (
 )
 from protocol.config_image import IMAGE_SIZE
 from protocol.limits import MAX_KB_ITEMS
-from protocol.words import C_BITS, C_MASK, S_MASK, format_word, miss_bit, parse_word, see_bit
+from protocol.words import format_word, parse_word, word_problem
 
 from . import flasher
 from .errors import LinkError, NackError, UsageError
@@ -174,22 +174,6 @@ def kb_to_json(kb: KnowledgeBase) -> dict[str, Any]:
     return kb_json(kb)
 
 
-def _check_word(word: int, example: bool) -> str | None:
-    """Why ``word`` cannot be an example / a hypothesis, or None."""
-    if bin(word & C_MASK).count("1") != 1:
-        return "the action part FBLR must have exactly one 1"
-    s = (word >> C_BITS) & S_MASK
-    for k in range(1, 5):
-        sees, misses = bool(s & see_bit(k)), bool(s & miss_bit(k))
-        if sees and misses:
-            return f"sensor {k} reads 11 (sees and does not see the line)"
-        if example and not (sees or misses):
-            return f"sensor {k} reads 00; an example states every sensor (10 or 01)"
-    if not s:
-        return "a hypothesis needs at least one sensor bit"
-    return None
-
-
 def kb_from_json(data: Any, source: str = "knowledge base") -> KnowledgeBase:
     """A KnowledgeBase from a parsed KB file (UsageError naming the entry)."""
     if not isinstance(data, dict):
@@ -216,7 +200,7 @@ def kb_from_json(data: Any, source: str = "knowledge base") -> KnowledgeBase:
                 word = parse_word(text)
             except ProtocolError as exc:
                 raise UsageError(f"{where}: 8 sensor bits, a space and 4 action bits, e.g. \"00010000 0010\"") from exc
-            why = _check_word(word, example=keys[0] == "examples")
+            why = word_problem(word, example=keys[0] == "examples")
             if why:
                 raise UsageError(f"{where}: {why}")
             if word not in words:  # a repeat adds nothing to the base

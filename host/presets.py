@@ -25,7 +25,7 @@ import re
 from collections.abc import Iterable
 
 from protocol import FEATURES, ConfigImageError, check_features, feature_bits, feature_names
-from protocol.features import BY_NAME
+from protocol.features import BY_NAME, memory_pairs
 
 from .errors import UsageError
 
@@ -89,6 +89,11 @@ class Variant:
     def names(self) -> list[str]:
         """The features, sorted: what a run's JSON reports as ``features``."""
         return sorted(self.features)
+
+    @property
+    def memory(self) -> tuple[str, ...]:
+        """The memory pairs its state carries, pair 1 first."""
+        return memory_pairs(self.bits)
 
     @property
     def canonical(self) -> str:

@@ -53,12 +53,21 @@ FEATURES: tuple[FeatureBit, ...] = (
     FeatureBit(13, "untried", "a draw first takes a move never tried in exactly this state"),
     FeatureBit(14, "negcases", "an exact (-)example makes its move invalid in its state"),
     FeatureBit(15, "wide", "the side of the line is read only while two or more sensors see it",
-               ("recover",)),
+               ("recover|side",)),
     FeatureBit(16, "crossing", "all four sensors seeing after at most two: the line turns the other way",
-               ("recover",)),
+               ("recover|side",)),
     FeatureBit(17, "hold", "the side a crossing gives is held while the row leaves the segment",
                ("crossing",)),
+    FeatureBit(18, "side", "memory pair LL in the state: the line was last seen on the left (01) or "
+                           "the right (10); what to do with it is learned"),
+    FeatureBit(19, "sighted", "memory pair HH in the state: the line was seen since home or the start "
+                              "(01) or not yet (10); what to do with it is learned"),
+    FeatureBit(20, "exact", "a (+)example of exactly this state, not contradicted by a (-)example, acts "
+                            "before any hypothesis"),
 )
+
+#: The memory pairs a variant's state carries, in word order (pair 1 first).
+MEMORY_FEATURES = ("side", "sighted")
 
 BY_NAME: Mapping[str, FeatureBit] = {f.name: f for f in FEATURES}
 #: Every bit a switch uses: an image with any other bit set is refused.
@@ -93,7 +102,13 @@ def check_features(bits: int) -> None:
         )
     for f in FEATURES:
         if bits & f.mask:
-            for need in f.needs:
-                if not bits & BY_NAME[need].mask:
-                    raise ConfigImageError(f"feature {f.name!r} needs {need!r}, which is not set",
-                                           NackCode.BAD_IMAGE)
+            for need in f.needs:  # "a|b": either will do
+                if not any(bits & BY_NAME[n].mask for n in need.split("|")):
+                    raise ConfigImageError(
+                        f"feature {f.name!r} needs {' or '.join(repr(n) for n in need.split('|'))}, which is not set",
+                        NackCode.BAD_IMAGE)
+
+
+def memory_pairs(bits: int) -> tuple[str, ...]:
+    """The memory pairs of a variant's state, pair 1 first."""
+    return tuple(name for name in MEMORY_FEATURES if bits & BY_NAME[name].mask)

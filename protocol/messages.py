@@ -333,7 +333,7 @@ class KbWrite(Message):
                 NackCode.BAD_LENGTH,
             )
         for w in self.words:
-            _range("word", w, 1, 0xFFF)
+            _range("word", w, 1, 0xFFFF)
 
 
 @_register(MsgType.KB_SAVE)

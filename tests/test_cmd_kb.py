@@ -114,7 +114,7 @@ BAD_FILES = [
     ({"positive": ["0001000 0010"], "negative": []}, 'positive[0] = "0001000 0010": 8 sensor bits'),
     ({"positive": ["00010000 0011"], "negative": []}, "exactly one 1"),
     ({"positive": [], "negative": ["11000000 1000"]}, 'negative[0] = "11000000 1000": sensor 1 reads 11'),
-    ({"positive": ["00000000 1000"], "negative": []}, "at least one sensor bit"),
+    ({"positive": ["00000000 1000"], "negative": []}, "at least one sensor or memory bit"),
     ({"positive": [], "negative": [], "examples": {"positive": ["10010000 0010"]}},
      'examples.positive[0] = "10010000 0010": sensor 3 reads 00'),
 ]

@@ -111,7 +111,9 @@ def test_every_feature_bit_switches_something_of_its_own() -> None:
     paper = features_of(0)
     seen = set()
     for f in FEATURES:
-        bits = f.mask | feature_bits(f.needs) | feature_bits(n for need in f.needs for n in BY_NAME[need].needs)
+        # One way to meet each need ("a|b": the first), and what that needs in turn.
+        needs = [need.split("|")[0] for need in f.needs]
+        bits = f.mask | feature_bits(needs) | feature_bits(n.split("|")[0] for need in needs for n in BY_NAME[need].needs)
         without = bits & ~f.mask
         assert features_of(bits) != features_of(without), f.name
         seen.add(repr(features_of(bits)))

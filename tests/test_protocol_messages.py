@@ -173,8 +173,8 @@ OUT_OF_RANGE_PAYLOADS = [
     ("kb_read table 4", 0x40, h("04 00 00 01"), "table"),
     ("kb_read count 0", 0x40, h("00 00 00 00"), "count"),
     ("kb_read count 65", 0x40, h("00 00 00 41"), "count"),
-    # KB_WRITE a word beyond 12 bits
-    ("kb_write word 0x1000", 0x42, h("00 00 10"), "word"),
+    # KB_WRITE a word 0 (words are 1..0xFFFF: 12 bits, or 16 with memory pairs)
+    ("kb_write word 0", 0x42, h("00 00 00"), "word"),
 ]
 
 
