@@ -8,10 +8,9 @@ base and the same JSON apart from the ``timing`` block.  Sweeps map it over seed
 from __future__ import annotations
 
 import dataclasses
-import functools
 import tempfile
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -35,10 +34,11 @@ from protocol import (
 from protocol.config_image import IMAGE_SIZE
 from protocol.words import format_word
 from sim import EdgeFollower, LineWorld, Observation, SimError, Track, WorldConfig, load_track
-from sim.evaluation import OFF_LINE_WIDTHS, evaluation_starts, run_start, teacher_two_lap_seconds
+from sim.evaluation import OFF_LINE_WIDTHS, evaluation_starts
 
 from . import flasher
 from .errors import LinkError, UsageError
+from .evaluation import evaluate_controller, time_limit_s, verdicts
 from .firmware_process import FirmwareProcess, InProcessFirmware
 from .link import Link
 from .presets import DEFAULT, Variant, parse_variant, variant_of_bits
@@ -118,14 +118,9 @@ def move_pwm(config: FirmwareConfig) -> dict[str, tuple[int, int]]:
     return dict(zip("FBLR", config.pwm))
 
 
-@functools.lru_cache(maxsize=64)
-def _teacher_reference_s(track: Track, pwm: tuple[tuple[int, int], ...]) -> float:
-    return teacher_two_lap_seconds(track, dict(zip("FBLR", pwm)))
-
-
 def evaluation_limit_s(track: Track, config: FirmwareConfig) -> float:
-    """DESIGN section 5: three times the built-in teacher's time for two laps."""
-    return 3.0 * _teacher_reference_s(track, tuple(config.pwm))
+    """DESIGN section 5: two times the built-in teacher's time for two laps."""
+    return time_limit_s(track, config)
 
 
 # --- where the firmware is -----------------------------------------------------------
@@ -172,7 +167,10 @@ def train(session: Session, spec: RunSpec, on_tick: TickCallback | None = None) 
     """Train until a whole lap passes without an unknown state (or a new example, for
     the teacher), or until ``max_train_s`` of simulated time or ``max_train_laps``."""
     world, track = session.world, session.track
-    teacher = EdgeFollower() if spec.mode == "teacher" else None
+    config = spec.firmware_config()
+    # The teacher reads the sensors as the firmware does: its examples never contradict.
+    teacher = EdgeFollower.reading_as_firmware(config.threshold_on, config.threshold_off) \
+        if spec.mode == "teacher" else None
     if teacher is None:
         obs = world.reset(seed=spec.seed)
         session.set_mode(Mode.LEARN_RL)
@@ -181,6 +179,7 @@ def train(session: Session, spec: RunSpec, on_tick: TickCallback | None = None) 
         obs = world.reset(seed=spec.seed, pose=evaluation_starts(track)[0])
         session.set_mode(Mode.LEARN_TEACHER)
     cap_ms = int(spec.max_train_s * 1000)
+    met: set[int] = set()  # the line states the teacher met (seen-masks)
     examples_seen = 0
     laps = 0.0
     # Laps count progress made along the line only: off it, the nearest centreline point
@@ -195,6 +194,8 @@ def train(session: Session, spec: RunSpec, on_tick: TickCallback | None = None) 
     while obs.t_ms - start_t < cap_ms:
         homes = session.counters.homes
         action = Action[teacher(obs.adc)] if teacher is not None else None
+        if teacher is not None:
+            met.add(teacher.seen_mask)
         drive = session.tick(obs, action)
         if on_tick:
             on_tick("training", session, obs, drive)
@@ -227,58 +228,46 @@ def train(session: Session, spec: RunSpec, on_tick: TickCallback | None = None) 
         "sim_seconds": round((obs.t_ms - start_t) / 1000.0, 3),
         "laps": round(laps, 3),
         "complete": complete,
+        **({"teacher_states": sorted(met)} if teacher is not None else {}),
     }
 
 
 def evaluate(session: Session, config: FirmwareConfig, on_tick: TickCallback | None = None) -> dict[str, Any]:
     """DESIGN section 5 in work mode: four starts on the line; good when all pass."""
-    world, track = session.world, session.track
-    limit = evaluation_limit_s(track, config)
 
-    def controller(obs: Observation) -> tuple[int, int]:
+    def controller(obs: Observation) -> tuple[int, int, bool]:
         drive = session.tick(obs)
         if on_tick:
             on_tick("evaluation", session, obs, drive)
-        return drive.pwm_left, drive.pwm_right
+        return drive.pwm_left, drive.pwm_right, drive.source == Source.HYPOTHESIS
 
-    starts = []
-    for pose in evaluation_starts(track):
-        session.set_mode(Mode.WORK)
-        result = run_start(world, controller, pose, limit)
-        starts.append({
-            "passed": result.passed,
-            "laps": round(result.laps, 3),
-            "sim_seconds": round(result.sim_seconds, 3),
-            "reason": result.reason,
-        })
-    passed = sum(s["passed"] for s in starts)
-    return {
-        "starts_passed": passed,
-        "laps": round(sum(abs(s["laps"]) for s in starts), 3),
-        "time_limit_s": round(limit, 3),
-        "starts": starts,
-    }
+    return evaluate_controller(session.world, config, controller,
+                               before_start=lambda: session.set_mode(Mode.WORK))
 
 
 #: ADC readings of a probe: far on either side of every threshold of the firmware and the teacher.
 PROBE_DARK, PROBE_LIGHT = 1000, 20
 
 
-def teacher_match(session: Session, t_ms: int) -> dict[str, int]:
+def teacher_match(session: Session, t_ms: int, met: Iterable[int] = ()) -> dict[str, int]:
     """Ask the trained robot, in work mode, for its move in each of the 16 line states
-    and hold it against the built-in teacher's: how many states a rule decides, and in
-    how many the rule's move is the teacher's."""
+    and hold it against the built-in teacher's: how many states a rule decides, in how
+    many the rule's move is the teacher's, and of the states the teacher met in training
+    (``met``, seen-masks) how many the robot answers as the teacher did."""
     teacher = EdgeFollower()
+    met = set(met)
     session.set_mode(Mode.WORK)
-    by_rule = same = 0
+    by_rule = same = same_met = 0
     for mask in range(16):
         adc = tuple(PROBE_DARK if mask >> k & 1 else PROBE_LIGHT for k in range(4))
         t_ms += 1000  # a new state each time, a timeout apart: no hold carries over
         drive = session.tick(Observation(t_ms, adc, (0.0, 0.0, 0.0), 0.0, 0.0, (0.0, 0.0)))  # type: ignore[arg-type]
         if drive.source == Source.HYPOTHESIS:
             by_rule += 1
-            same += drive.action == Action[teacher(adc)]  # type: ignore[arg-type]
-    return {"states": 16, "by_rule": by_rule, "same": same}
+            agree = drive.action == Action[teacher(adc)]  # type: ignore[arg-type]
+            same += agree
+            same_met += agree and mask in met
+    return {"states": 16, "by_rule": by_rule, "same": same, "met": len(met), "same_met": same_met}
 
 
 def variant_json(variant: Variant) -> dict[str, Any]:
@@ -286,16 +275,18 @@ def variant_json(variant: Variant) -> dict[str, Any]:
     return {"variant": variant.canonical, "features": variant.names}
 
 
-def kb_json(kb: KnowledgeBase) -> dict[str, Any]:
-    """The knowledge base as a run's JSON has it: hypotheses as ``positive``/``negative``."""
+def kb_json(kb: KnowledgeBase, pairs: int = 0) -> dict[str, Any]:
+    """The knowledge base as a run's JSON has it: hypotheses as ``positive``/``negative``
+    (words with ``pairs`` memory pairs printed ``SSSSSSSS MM CCCC``)."""
     return {
-        "positive": [format_word(w) for w in kb.hypotheses_pos],
-        "negative": [format_word(w) for w in kb.hypotheses_neg],
+        "positive": [format_word(w, pairs) for w in kb.hypotheses_pos],
+        "negative": [format_word(w, pairs) for w in kb.hypotheses_neg],
         "examples": {
-            "positive": [format_word(w) for w in kb.examples_pos],
-            "negative": [format_word(w) for w in kb.examples_neg],
+            "positive": [format_word(w, pairs) for w in kb.examples_pos],
+            "negative": [format_word(w, pairs) for w in kb.examples_neg],
         },
     }
+
 
 
 def firmware_json(hello: Hello, status: Telemetry, session: Session) -> dict[str, Any]:
@@ -338,7 +329,8 @@ def run_experiment(spec: RunSpec, where: str = "subprocess", flash: str | None =
         training = train(session, spec, on_tick)
         wall_eval = time.perf_counter()
         evaluation = evaluate(session, config, on_tick)
-        match = teacher_match(session, session.world.t_ms) if spec.mode == "teacher" else None
+        match = teacher_match(session, session.world.t_ms, training.get("teacher_states", ())) \
+            if spec.mode == "teacher" else None
         wall_end = time.perf_counter()
         session.set_mode(Mode.IDLE)
         kb = session.read_kb()
@@ -347,7 +339,6 @@ def run_experiment(spec: RunSpec, where: str = "subprocess", flash: str | None =
         status = session.status()
         link.drain()
         link_stats = link.stats.as_json()
-    result = "good" if evaluation["starts_passed"] == len(evaluation["starts"]) else "bad"
     c = session.counters
     training.update({
         "examples_pos": len(kb.examples_pos),
@@ -358,14 +349,14 @@ def run_experiment(spec: RunSpec, where: str = "subprocess", flash: str | None =
         "table_full": status.table_full,
     })
     return {
-        "result": result,
+        **verdicts(evaluation),
         "target": spec.target,
         "seed": spec.seed,
         **variant_json(spec.variant_set()),
         "track": track.name,
         "mode": spec.mode,
         "conflict": spec.conflict,
-        **kb_json(kb),
+        **kb_json(kb, len(spec.variant_set().memory)),
         "training": training,
         "evaluation": evaluation,
         **({"teacher_match": match} if match is not None else {}),
@@ -414,13 +405,13 @@ def evaluate_only(where: str = "subprocess", flash: str | None = None, track_nam
         link_stats = link.stats.as_json()
     wall_end = time.perf_counter()
     return {
-        "result": "good" if evaluation["starts_passed"] == len(evaluation["starts"]) else "bad",
+        **verdicts(evaluation),
         "target": config.target,
         "seed": seed,
         **variant_json(variant_of_bits(config.features)),
         "track": track.name,
         "conflict": _enum_name(ConflictPolicy, config.conflict),
-        **kb_json(kb),
+        **kb_json(kb, len(variant_of_bits(config.features).memory)),
         "evaluation": evaluation,
         "link": link_stats,
         "firmware": firmware_json(hello, status, session),

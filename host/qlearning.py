@@ -2,7 +2,7 @@
 
 Training is bounded by simulated seconds (the robot's time, summed over episodes), the
 same currency DJSM's training is measured in; the greedy policy it leaves is then
-judged by exactly DESIGN section 5, through ``sim.evaluation.run_start``.
+judged by exactly DESIGN section 5, through ``host.evaluation`` as DJSM is.
 """
 
 from __future__ import annotations
@@ -14,10 +14,10 @@ import numpy as np
 
 from protocol import FirmwareConfig
 from sim import LineWorld, Observation, Track, WorldConfig
-from sim.evaluation import Controller, evaluation_starts, run_start
+from sim.evaluation import Controller
 
 from .errors import UsageError
-from .experiment import evaluation_limit_s
+from .evaluation import evaluate_controller, verdicts
 from .gym_env import MOVES, LineFollowEnv, SensorHysteresis, bits_mask
 
 N_STATES = 16
@@ -146,29 +146,24 @@ def train(env: LineFollowEnv, budget_s: float, seed: int, params: QParams = QPar
 
 
 def evaluate(policy: QPolicy, track: Track, world_config: WorldConfig = WorldConfig()) -> dict[str, Any]:
-    """DESIGN section 5 for the greedy policy: four starts on the line, good if all pass.
-
-    The same world and time limit as ``host.experiment.evaluate`` gives DJSM.
-    """
+    """DESIGN section 5 for the greedy policy, exactly as ``host.experiment.evaluate``
+    judges DJSM: a tick counts for what was learned when its state was ever visited in
+    training (a state never visited answers F by the tie rule, which is no knowledge)."""
     world = LineWorld(track, world_config)
-    limit = evaluation_limit_s(track, policy.firmware)
-    starts: list[dict[str, Any]] = []
-    for pose in evaluation_starts(track):
-        result = run_start(world, policy.controller(), pose, limit)
-        starts.append({
-            "passed": result.passed,
-            "laps": round(result.laps, 3),
-            "sim_seconds": round(result.sim_seconds, 3),
-            "reason": result.reason,
-        })
-    passed = sum(s["passed"] for s in starts)
-    return {
-        "result": "good" if passed == len(starts) else "bad",
-        "starts_passed": passed,
-        "laps": round(sum(abs(s["laps"]) for s in starts), 3),
-        "time_limit_s": round(limit, 3),
-        "starts": starts,
-    }
+    visited = policy.visits.sum(axis=1) > 0
+    current: list[Controller] = []
+    sensors: list[SensorHysteresis] = []
+
+    def fresh() -> None:  # each start begins as at boot
+        current[:] = [policy.controller()]
+        sensors[:] = [SensorHysteresis.of(policy.firmware)]
+
+    def control(observation: Observation) -> tuple[int, int, bool]:
+        left, right = current[0](observation)
+        return left, right, bool(visited[sensors[0].update(observation.adc)])
+
+    evaluation = evaluate_controller(world, policy.firmware, control, before_start=fresh)
+    return {**verdicts(evaluation), **evaluation}
 
 
 def episode_return(env: LineFollowEnv, policy: Any, seed: int) -> float:

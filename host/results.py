@@ -16,12 +16,11 @@ from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from protocol.words import parse_word
 from sim import BUILTIN_TRACKS
 
 from .doc_blocks import update_file
 from .experiment import DEFAULT_VARIANT, RunSpec
-from .kb_table import format_kb, summary_line
+from .kb_table import format_run_kb, summary_line
 from .presets import canonical, parse_variant
 from .sweep import map_runs
 
@@ -238,7 +237,7 @@ def example_tables(runs: Sequence[dict[str, Any]], count: int = 3) -> str:
     """The first ``count`` runs' knowledge bases as the paper prints them."""
     parts = []
     for r in runs[:count]:
-        kb = format_kb([parse_word(w) for w in r["positive"]], [parse_word(w) for w in r["negative"]], r["result"])
+        kb = format_run_kb(r)
         parts.append(f"seed {r['seed']}, track {r['track']}:\n\n```\n{kb}\n```")
     return "\n\n".join(parts)
 
@@ -374,8 +373,7 @@ def readme_example(runs: dict[str, list[dict[str, Any]]]) -> str | None:
                 if (r["target"], r["track"], r["seed"]) == (spec.target, spec.track, spec.seed)), None)
     if run is None:
         return None
-    table = format_kb([parse_word(w) for w in run["positive"]], [parse_word(w) for w in run["negative"]],
-                      run["result"])
+    table = format_run_kb(run)
     return "\n".join([f"`djsm run --seed {EXAMPLE_SEED}` prints (the run is in docs/results/runs.jsonl; "
                       "the wall time it adds is left out):", "", "```", table, summary_line(run), "```"])
 

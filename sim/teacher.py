@@ -8,7 +8,7 @@ firmware's configuration, so it is passed in by whoever drives the world.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from numbers import Integral
 
 from sim.errors import ConfigError, EvaluationError
@@ -49,14 +49,50 @@ class EdgeFollower:
     instead, at the price of losing sharp corners.
     """
 
-    def __init__(self, threshold: int = 500, lost: str = "B") -> None:
+    def __init__(self, threshold: int = 500, lost: str = "B",
+                 hysteresis: tuple[Sequence[int], Sequence[int]] | None = None) -> None:
         if lost not in MOVES:
             raise ConfigError(f"lost move is {lost!r}; it must be one of {', '.join(MOVES)}")
         self.threshold = threshold
         self.lost = lost
+        #: (threshold_on[4], threshold_off[4]): read the sensors as the firmware does.
+        self.hysteresis = (tuple(hysteresis[0]), tuple(hysteresis[1])) if hysteresis is not None else None
+        self._seen = [False, False, False, False]
+        self._last_mask = 0
+
+    @classmethod
+    def reading_as_firmware(cls, threshold_on: Sequence[int], threshold_off: Sequence[int],
+                            lost: str = "B") -> "EdgeFollower":
+        """The teacher that sees what the firmware sees: a sensor starts seeing above
+        ``threshold_on`` and stops below ``threshold_off``, keeping its state between, so
+        its examples (S, C) never contradict each other."""
+        return cls(lost=lost, hysteresis=(threshold_on, threshold_off))
+
+    def reset(self) -> None:
+        """Nothing seen, as the firmware boots."""
+        self._seen = [False, False, False, False]
+
+    def sees(self, adc: tuple[int, int, int, int]) -> tuple[bool, bool, bool, bool]:
+        """Which of sensors 1..4 see the line, by the plain threshold or the hysteresis."""
+        if self.hysteresis is None:
+            return sees_line(adc, self.threshold)
+        on, off = self.hysteresis
+        seen = self._seen
+        for k in range(4):
+            if adc[k] > on[k]:
+                seen[k] = True
+            elif adc[k] < off[k]:
+                seen[k] = False
+        return seen[0], seen[1], seen[2], seen[3]
+
+    @property
+    def seen_mask(self) -> int:
+        """The sensors that saw the line at the last call (bit k-1: sensor k)."""
+        return self._last_mask
 
     def __call__(self, adc: tuple[int, int, int, int]) -> str:
-        s1, s2, s3, s4 = sees_line(adc, self.threshold)
+        s1, s2, s3, s4 = self.sees(adc)
+        self._last_mask = s1 | s2 << 1 | s3 << 2 | s4 << 3
         if s1 and not s4:
             return "L"
         if s4 and not s1:

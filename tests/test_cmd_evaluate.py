@@ -18,10 +18,10 @@ KB_KEYS = ("positive", "negative", "examples")
 
 
 def test_a_trained_robot_keeps_what_it_learned(flash_path: Path) -> None:
-    # Seed 5 of the paper's variant learns a rule set on the ring within 20 s that is good
-    # from any start: evaluating it again from flash draws anew in unknown states (the
-    # firmware's RNG restarts at boot), so a base that needs lucky draws would not do.
-    run = run_experiment(RunSpec(seed=5, track=RING, max_train_s=20, variant="paper"), where="inprocess",
+    # Seed 5 of analogy_v1 learns a rule set on the ring within 20 s that drives every tick
+    # from any start (rule share 1.0): evaluating it again from flash must find it as good.
+    # A base that needed lucky draws would be bad by the rule share, whatever the draws.
+    run = run_experiment(RunSpec(seed=5, track=RING, max_train_s=20, variant="analogy_v1"), where="inprocess",
                          flash=str(flash_path))
     assert run["result"] == "good"
     with kb_tools.robot_link(flash=flash_path) as (link, _hello):

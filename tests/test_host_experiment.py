@@ -109,17 +109,25 @@ def test_teacher_match_counts_the_states_moved_as_the_teacher(tmp_path: Path) ->
         sees = tuple(bool(mask >> k & 1) for k in range(4))
         adc = tuple(900 if s else 100 for s in sees)
         rules.append(make_word(sensor_vector(sees), Action[teacher(adc)]))  # type: ignore[arg-type]
-    assert _probe_with_rules(tmp_path, rules) == {"states": 16, "by_rule": 16, "same": 16}
+    no_training = {"met": 0, "same_met": 0}
+    assert _probe_with_rules(tmp_path, rules) == {"states": 16, "by_rule": 16, "same": 16, **no_training}
     wrong = rules[:5] + [(rules[5] & ~0xF) | (0x1 if rules[5] & 0xF != 0x1 else 0x2)] + rules[6:]
-    assert _probe_with_rules(tmp_path, wrong) == {"states": 16, "by_rule": 16, "same": 15}
-    assert _probe_with_rules(tmp_path, []) == {"states": 16, "by_rule": 0, "same": 0}
+    assert _probe_with_rules(tmp_path, wrong) == {"states": 16, "by_rule": 16, "same": 15, **no_training}
+    assert _probe_with_rules(tmp_path, []) == {"states": 16, "by_rule": 0, "same": 0, **no_training}
 
 
 def test_a_teacher_run_reports_its_match() -> None:
     r = run_experiment(RunSpec(seed=1, track=RING, mode="teacher", variant="paper", max_train_s=40),
                        where="inprocess")
     m = r["teacher_match"]
-    assert m["states"] == 16 and 0 < m["by_rule"] <= 16 and m["same"] <= m["by_rule"]
+    # On a ring the teacher meets few states, each with its own move: one example each,
+    # and a single example is no JSM hypothesis, so the paper's robot knows no rule.
+    assert m["states"] == 16 and m["met"] == len(r["training"]["teacher_states"]) >= 2
+    assert m["by_rule"] == m["same_met"] == 0 and r["result"] == "bad"
+    exact = run_experiment(RunSpec(seed=1, track=RING, mode="teacher", variant="paper+exact", max_train_s=40),
+                           where="inprocess")
+    assert exact["teacher_match"]["same_met"] == exact["teacher_match"]["met"] == m["met"]
+    assert exact["result"] == "good" and exact["evaluation"]["lap_time_ratio"] <= 1.1
     assert "teacher_match" not in run_experiment(RunSpec(seed=1, track=RING, max_train_s=20), where="inprocess")
 
 

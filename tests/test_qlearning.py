@@ -63,9 +63,13 @@ def _teacher_table() -> np.ndarray:
 
 def test_controller_runs_under_the_design_evaluation_and_a_teacher_table_is_good() -> None:
     track = load_track(RING)
-    policy = QPolicy(q=_teacher_table())
+    # A table whose every state was visited in training: what it does is what it learned.
+    policy = QPolicy(q=_teacher_table(), visits=np.ones((16, 4), np.int64))
     result = evaluate(policy, track)
-    assert result["result"] == "good" and result["starts_passed"] == 4
+    assert result["result"] == "good" and result["starts_passed"] == 4 and result["rule_share"] == 1.0
+    # The same moves with no state ever visited: the tie rule, not knowledge, drives.
+    untrained = evaluate(QPolicy(q=_teacher_table()), track)
+    assert untrained["result"] == "bad" and untrained["result_v1"] == "good" and untrained["rule_share"] == 0.0
     assert result["time_limit_s"] == pytest.approx(evaluation_limit_s(track, FirmwareConfig()), abs=1e-3)
     # The controller is a plain sim controller: run_start drives it directly.
     start = run_start(LineWorld(track), policy.controller(), evaluation_starts(track)[1], 30.0)

@@ -39,11 +39,16 @@ def test_a_stored_run_made_again_is_the_same(variant: str, seed: int) -> None:
     spec_row, stored = _stored(variant, seed)
     spec = RunSpec(**{**spec_row, "variant": canonical(variant)})
     fresh = run_experiment(spec, where="inprocess")
-    for key in ("positive", "negative", "examples", "result"):
+    for key in ("positive", "negative", "examples"):
         assert fresh[key] == stored[key], key
     for key in TRAINING_KEYS:
         assert fresh["training"][key] == stored["training"][key], key
-    assert fresh["evaluation"]["starts"] == stored["evaluation"]["starts"]
+    if "result_v1" in stored:
+        assert (fresh["result"], fresh["result_v1"]) == (stored["result"], stored["result_v1"])
+        assert fresh["evaluation"]["starts"] == stored["evaluation"]["starts"]
+    else:  # stored before DESIGN section 5 changed: its verdict is today's result_v1
+        assert fresh["result_v1"] == stored["result"]
+        assert [s["v1"] for s in fresh["evaluation"]["starts"]] == stored["evaluation"]["starts"]
     assert fresh["variant"] == canonical(variant) and fresh["features"] == RunStore(STORE).get([spec])[0]["features"]
 
 

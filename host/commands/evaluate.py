@@ -6,13 +6,12 @@ import argparse
 from pathlib import Path
 
 from protocol.limits import DEFAULT_BAUD
-from protocol.words import parse_word
 from sim import BUILTIN_TRACKS, SimError, load_track
 
 from ..dashboard import Dashboard
 from ..errors import UsageError
 from ..experiment import DEFAULT_TRACK, evaluate_only
-from ..kb_table import format_kb
+from ..kb_table import format_run_kb
 from ..kb_tools import flash_status_text
 from ..log import add_log_options, open_session_log
 from .common import write_json
@@ -53,8 +52,7 @@ def main(args: argparse.Namespace) -> int:
                 result = evaluate_only(where, args.flash, args.track, args.seed, on_tick=log.on_tick,
                                        attach=log.attach)
         log.event("result", result=result)
-        print(format_kb([parse_word(w) for w in result["positive"]], [parse_word(w) for w in result["negative"]],
-                        result["result"]))
+        print(format_run_kb(result))
         e = result["evaluation"]
         print(
             f"evaluation on {result['track']}: {e['starts_passed']}/{len(e['starts'])} starts passed, "

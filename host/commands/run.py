@@ -11,13 +11,12 @@ from rich.console import Console
 
 from protocol import Drive
 from protocol.limits import DEFAULT_BAUD
-from protocol.words import parse_word
 from sim import Observation
 
 from ..dashboard import Dashboard
 from ..errors import HostError
 from ..experiment import TickCallback, run_experiment
-from ..kb_table import format_kb, summary_line
+from ..kb_table import format_run_kb, summary_line
 from ..log import add_log_options, open_session_log
 from ..session import Session
 from .common import add_run_options, spec_from, write_json
@@ -86,8 +85,7 @@ def main(args: argparse.Namespace) -> int:
                 ticks.append(stack.enter_context(WorldView(track, title=f"djsm run, seed {spec.seed}")).on_tick)
             result = run_experiment(spec, where, args.flash, on_tick=_chain(ticks), attach=log.attach)
         log.event("result", result=result)
-        print(format_kb([parse_word(w) for w in result["positive"]], [parse_word(w) for w in result["negative"]],
-                        result["result"]))
+        print(format_run_kb(result))
         Console().print(f"{summary_line(result)}; wall {result['timing']['wall_s']:.1f} s", highlight=False)
         faults = faults_line(result)
         if faults:

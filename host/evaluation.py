@@ -1,0 +1,113 @@
+"""DESIGN section 5 on any controller: the four starts judged both ways, the one JSON.
+
+Both the DJSM firmware (through a session) and the Q-learning policy are judged here,
+so their figures mean the same.  Each start is driven once and watched by two judges:
+the verdict of section 5 as it stands (:data:`sim.evaluation.V2`) and the earlier one
+(:data:`sim.evaluation.V1`, reported as ``result_v1``).  The third condition of
+section 5, that the knowledge base drives, is counted here from what the controller
+says of each tick: a tick counts for the knowledge base when its action came from what
+was learned (DRIVE source ``hypothesis``), against it when it came from a random draw
+or from fixed behaviour that is not in the knowledge base (a reflex, a scripted way).
+"""
+
+from __future__ import annotations
+
+import functools
+import statistics
+from collections.abc import Callable
+from typing import Any
+
+from protocol import FirmwareConfig
+from sim import LineWorld, Observation, Track
+from sim.evaluation import V1, V2, Criteria, StartJudge, evaluation_starts, judge_start, result_of, \
+    teacher_two_lap_seconds
+
+#: A start passes condition 3 when at least this share of its ticks the knowledge base drove.
+RULE_SHARE_MIN = 0.95
+
+#: The reason of a start that made its laps, but not by the knowledge base.
+REASON_RULE_SHARE = "rule_share"
+
+#: One control tick: the PWM to drive, and whether what was learned chose the action.
+JudgedController = Callable[[Observation], tuple[int, int, bool]]
+
+
+@functools.lru_cache(maxsize=64)
+def _teacher_seconds(track: Track, pwm: tuple[tuple[int, int], ...], criteria: Criteria,
+                     hysteresis: tuple[tuple[int, ...], tuple[int, ...]] | None) -> float:
+    return teacher_two_lap_seconds(track, dict(zip("FBLR", pwm)), criteria=criteria, hysteresis=hysteresis)
+
+
+def teacher_seconds(track: Track, config: FirmwareConfig, criteria: Criteria = V2) -> float:
+    """The built-in teacher's simulated time for 2 laps with the config's moves, progress
+    counted as ``criteria`` does.  Under V2 the teacher reads the sensors with the
+    firmware's thresholds and hysteresis (DESIGN section 5); V1 keeps the reading of the
+    earlier definition (one threshold of 500), so that ``result_v1`` stays comparable."""
+    hysteresis = (tuple(config.threshold_on), tuple(config.threshold_off)) if criteria is V2 else None
+    return _teacher_seconds(track, tuple(config.pwm), criteria, hysteresis)
+
+
+def time_limit_s(track: Track, config: FirmwareConfig, criteria: Criteria = V2) -> float:
+    """A start's time limit: ``criteria.time_limit_factor`` times the teacher's 2 laps."""
+    return criteria.time_limit_factor * teacher_seconds(track, config, criteria)
+
+
+def evaluate_controller(world: LineWorld, config: FirmwareConfig, controller: JudgedController,
+                        before_start: Callable[[], None] | None = None) -> dict[str, Any]:
+    """The ``evaluation`` block of a run: every start under both definitions.
+
+    ``config`` gives the move table (F, B, L, R) and the thresholds the teacher's
+    reference time is measured with; ``before_start`` is called before each start (a
+    firmware is put into work mode).
+    """
+    track = world.track
+    limit, limit_v1 = time_limit_s(track, config, V2), time_limit_s(track, config, V1)
+    starts = []
+    for pose in evaluation_starts(track):
+        if before_start is not None:
+            before_start()
+        judge = StartJudge(track, limit, on_line_progress=V2.on_line_progress)
+        judge_v1 = StartJudge(track, limit_v1, on_line_progress=V1.on_line_progress)
+        ticks = [0, 0]  # ticks of the start under V2, and those the knowledge base drove
+
+        def drive(obs: Observation) -> tuple[int, int]:
+            left, right, learned = controller(obs)
+            if not judge.done:
+                ticks[0] += 1
+                ticks[1] += learned
+            return left, right
+
+        judge_start(world, drive, pose, (judge, judge_v1))
+        now, before = result_of(judge), result_of(judge_v1)
+        share = ticks[1] / ticks[0] if ticks[0] else 0.0
+        driven = share >= RULE_SHARE_MIN
+        starts.append({
+            "passed": now.passed and driven,
+            "laps": round(now.laps, 3),
+            "sim_seconds": round(now.sim_seconds, 3),
+            # A start that made its laps by what is not knowledge fails by that.
+            "reason": REASON_RULE_SHARE if now.passed and not driven else now.reason,
+            "rule_share": round(share, 4),
+            "two_laps_s": round(now.sim_seconds if now.passed else limit, 3),
+            "v1": {"passed": before.passed, "laps": round(before.laps, 3),
+                   "sim_seconds": round(before.sim_seconds, 3), "reason": before.reason},
+        })
+    teacher = teacher_seconds(track, config, V2)
+    return {
+        "starts_passed": sum(s["passed"] for s in starts),
+        "laps": round(sum(abs(s["laps"]) for s in starts), 3),
+        "time_limit_s": round(limit, 3),
+        "rule_share": min(s["rule_share"] for s in starts),
+        "lap_time_ratio": round(statistics.median(s["two_laps_s"] for s in starts) / teacher, 3),
+        "teacher_two_laps_s": round(teacher, 3),
+        "starts_passed_v1": sum(s["v1"]["passed"] for s in starts),
+        "time_limit_v1_s": round(limit_v1, 3),
+        "starts": starts,
+    }
+
+
+def verdicts(evaluation: dict[str, Any]) -> dict[str, str]:
+    """``result`` (DESIGN section 5) and ``result_v1`` of an evaluation block."""
+    n = len(evaluation["starts"])
+    return {"result": "good" if evaluation["starts_passed"] == n else "bad",
+            "result_v1": "good" if evaluation["starts_passed_v1"] == n else "bad"}
