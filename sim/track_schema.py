@@ -108,13 +108,93 @@ def check_points(value: object, source: str) -> np.ndarray:
                 f"{following}; consecutive points must differ"
             )
     points = np.array(pairs, dtype=np.float64)
-    area2 = float(
-        np.sum(points[:, 0] * np.roll(points[:, 1], -1) - np.roll(points[:, 0], -1) * points[:, 1])
-    )
-    if abs(area2) < 1e-12:
+    if _on_one_line(points):
         raise TrackError(f"{source}: key 'points' encloses no area (all points on one line)")
+    crossing = _first_crossing(points)
+    if crossing is not None:
+        i, j, where = crossing
+        n = len(points)
+        raise TrackError(
+            f"{source}: key 'points' crosses itself: the segment points[{i}]-points[{(i + 1) % n}] "
+            f"meets points[{j}]-points[{(j + 1) % n}] near [{where[0]:.4g}, {where[1]:.4g}]; "
+            "the centreline must be one simple closed loop that never crosses or touches itself "
+            "(no figure-eight, star or bow-tie)"
+        )
     points.flags.writeable = False
     return points
+
+
+def _on_one_line(points: np.ndarray) -> bool:
+    """True when every point lies on the line through the first and the farthest one."""
+    rel = points - points[0]
+    far = rel[int(np.argmax(np.hypot(rel[:, 0], rel[:, 1])))]
+    span = math.hypot(far[0], far[1])
+    # Distance of each point from that line, in metres.
+    off = np.abs(rel[:, 0] * far[1] - rel[:, 1] * far[0]) / span
+    return bool(np.all(off <= _CLOSING_TOLERANCE_M))
+
+
+def _first_crossing(points: np.ndarray) -> tuple[int, int, tuple[float, float]] | None:
+    """A pair of segments (i, j) of the closed polyline that share a point, and a point
+    they share; None for a simple loop.
+
+    Segment k runs from points[k] to points[k + 1].  Neighbours share their common
+    vertex by construction, so between them only folding back over each other counts.
+    Touching counts as crossing: on the floor a touch is a crossing of the taped line.
+    """
+    n = len(points)
+    a = points
+    d = np.roll(points, -1, axis=0) - points
+    lengths = np.hypot(d[:, 0], d[:, 1])
+    # Areas (cross products) are compared with a length times the tolerance of a point.
+    tol = _CLOSING_TOLERANCE_M * lengths
+
+    nxt = np.roll(d, -1, axis=0)
+    turn = d[:, 0] * nxt[:, 1] - d[:, 1] * nxt[:, 0]
+    back = d[:, 0] * nxt[:, 0] + d[:, 1] * nxt[:, 1] < 0
+    folds = np.flatnonzero((np.abs(turn) <= tol * np.roll(lengths, -1)) & back)
+    if folds.size:
+        i = int(folds[0])
+        corner = a[(i + 1) % n]
+        return i, (i + 1) % n, (float(corner[0]), float(corner[1]))
+
+    for i in range(n - 2):
+        # Every later segment but the neighbours of i (segment n-1 closes onto segment 0).
+        j = np.arange(i + 2, n - 1 if i == 0 else n)
+        if j.size == 0:
+            continue
+        ai, di = a[i], d[i]
+        aj, dj, bj = a[j], d[j], a[j] + d[j]
+        # Twice the signed area of each triangle: which side of a segment's line a point is on.
+        s1 = di[0] * (aj[:, 1] - ai[1]) - di[1] * (aj[:, 0] - ai[0])
+        s2 = di[0] * (bj[:, 1] - ai[1]) - di[1] * (bj[:, 0] - ai[0])
+        s3 = dj[:, 0] * (ai[1] - aj[:, 1]) - dj[:, 1] * (ai[0] - aj[:, 0])
+        s4 = dj[:, 0] * (ai[1] + di[1] - aj[:, 1]) - dj[:, 1] * (ai[0] + di[0] - aj[:, 0])
+        meet = (
+            (np.minimum(s1, s2) <= tol[i]) & (np.maximum(s1, s2) >= -tol[i])
+            & (np.minimum(s3, s4) <= tol[j]) & (np.maximum(s3, s4) >= -tol[j])
+        )
+        # Segments on one line pass those tests without overlapping: compare their extents.
+        collinear = (np.abs(s1) <= tol[i]) & (np.abs(s2) <= tol[i])
+        if np.any(collinear & meet):
+            axis = 0 if abs(di[0]) >= abs(di[1]) else 1
+            lo_i, hi_i = sorted((ai[axis], ai[axis] + di[axis]))
+            lo_j = np.minimum(aj[:, axis], bj[:, axis])
+            hi_j = np.maximum(aj[:, axis], bj[:, axis])
+            overlap = (lo_j <= hi_i + _CLOSING_TOLERANCE_M) & (hi_j >= lo_i - _CLOSING_TOLERANCE_M)
+            meet &= ~collinear | overlap
+        hits = np.flatnonzero(meet)
+        if hits.size:
+            k = int(hits[0])
+            denom = di[0] * dj[k, 1] - di[1] * dj[k, 0]
+            if abs(denom) > tol[i] * lengths[j[k]]:
+                t = ((aj[k, 0] - ai[0]) * dj[k, 1] - (aj[k, 1] - ai[1]) * dj[k, 0]) / denom
+                t = min(max(t, 0.0), 1.0)
+                where = (float(ai[0] + t * di[0]), float(ai[1] + t * di[1]))
+            else:
+                where = (float(aj[k, 0]), float(aj[k, 1]))
+            return i, int(j[k]), where
+    return None
 
 
 def check_field(value: object, source: str) -> tuple[float, float, float, float]:

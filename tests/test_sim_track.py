@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 from typing import Any
 
@@ -165,6 +166,52 @@ def test_bad_track_file_names_the_problem(data: object, words: list[str], tmp_pa
     assert "bad.json" in message
     for word in words:
         assert word in message
+
+
+def _pentagram() -> list[list[float]]:
+    # Every second vertex of a regular pentagon: the five-pointed star drawn in one stroke.
+    return [[1.0 + 0.6 * math.cos(math.pi / 2 + k * 4 * math.pi / 5),
+             0.75 + 0.6 * math.sin(math.pi / 2 + k * 4 * math.pi / 5)] for k in range(5)]
+
+
+def _figure_eight(n: int = 64) -> list[list[float]]:
+    # Bernoulli's lemniscate: one loop through its centre (1.0, 0.75) twice.
+    out = []
+    for k in range(n):
+        t = 2 * math.pi * k / n
+        r = 1 + math.sin(t) ** 2
+        out.append([1.0 + 0.8 * math.cos(t) / r, 0.75 + 0.8 * math.sin(t) * math.cos(t) / r])
+    return out
+
+
+SELF_CROSSING = [
+    ("pentagram", _pentagram()),
+    ("figure-eight", _figure_eight()),
+    ("bow-tie", [[0.5, 0.5], [1.5, 1.0], [1.5, 0.5], [0.5, 1.0]]),
+    # A corner of the loop touching a side without crossing it is refused too.
+    ("touch", [[0.5, 0.3], [1.8, 0.3], [1.8, 1.2], [1.1, 0.3], [0.5, 1.2]]),
+    # A spike: the line runs out and back over itself.
+    ("fold", [[0.5, 0.5], [1.5, 0.5], [1.5, 1.2], [1.5, 1.0], [0.5, 1.0]]),
+]
+
+
+@pytest.mark.parametrize(("shape", "points"), SELF_CROSSING, ids=[s for s, _ in SELF_CROSSING])
+def test_a_centreline_that_crosses_itself_is_refused_with_its_own_reason(
+    shape: str, points: list[list[float]], tmp_path: Path
+) -> None:
+    path = tmp_path / f"{shape}.json"
+    path.write_text(json.dumps(_square(points=points)), encoding="utf-8")
+    with pytest.raises(TrackError) as caught:
+        load_track(str(path))
+    message = str(caught.value)
+    assert f"{shape}.json" in message and "'points' crosses itself" in message
+    assert "no area" not in message
+    assert re.search(r"points\[\d+\]-points\[\d+\] meets points\[\d+\]-points\[\d+\] near \[", message)
+
+
+def test_a_bow_tie_is_refused_where_its_sides_cross() -> None:
+    with pytest.raises(TrackError, match=r"points\[0\]-points\[1\] meets points\[2\]-points\[3\] near \[1, 0.75\]"):
+        Track.from_dict(_square(points=[[0.5, 0.5], [1.5, 1.0], [1.5, 0.5], [0.5, 1.0]]))
 
 
 def test_invalid_json_names_line_and_column(tmp_path: Path) -> None:
