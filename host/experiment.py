@@ -35,7 +35,7 @@ from protocol import (
 )
 from protocol.config_image import IMAGE_SIZE
 from protocol.words import format_word
-from sim import EdgeFollower, LineWorld, Observation, SimError, Track, WorldConfig, load_track
+from sim import EdgeFollower, EvaluationError, LineWorld, Observation, SimError, Track, WorldConfig, load_track
 from sim.evaluation import OFF_LINE_WIDTHS, evaluation_starts, run_start, teacher_two_lap_seconds
 
 from . import flasher
@@ -97,8 +97,9 @@ class RunSpec:
             raise UsageError(f"mode {self.mode!r} is not one of {', '.join(RUN_MODES)}")
         if not 0 <= self.seed <= 0xFFFFFFFF:
             raise UsageError(f"seed {self.seed} out of range 0..4294967295")
-        self.firmware_config().validate()
-        self.load_track()
+        config = self.firmware_config()
+        config.validate()
+        check_teacher_laps(self.load_track(), config, self.track)
 
 
 def _choice(what: str, name: str, enum: Any) -> int:
@@ -116,6 +117,21 @@ def move_pwm(config: FirmwareConfig) -> dict[str, tuple[int, int]]:
 @functools.lru_cache(maxsize=64)
 def _teacher_reference_s(track: Track, pwm: tuple[tuple[int, int], ...]) -> float:
     return teacher_two_lap_seconds(track, dict(zip("FBLR", pwm)))
+
+
+def check_teacher_laps(track: Track, config: FirmwareConfig, source: str) -> None:
+    """UsageError for a track the built-in teacher cannot lap with ``config``'s moves.
+
+    DESIGN section 5 refuses such a track before training: the evaluation's time limit
+    is a multiple of the teacher's time, so without it nothing can be judged.  The
+    answer is cached, so the evaluation that follows does not drive the laps again."""
+    try:
+        _teacher_reference_s(track, tuple(config.pwm))
+    except EvaluationError as exc:
+        raise UsageError(
+            f"track {source} is refused: {exc}; a track must be one the built-in teacher can follow "
+            "for 2 laps (a line its sensors see, corners it can turn)"
+        ) from exc
 
 
 def evaluation_limit_s(track: Track, config: FirmwareConfig) -> float:
@@ -392,6 +408,7 @@ def evaluate_only(where: str = "subprocess", flash: str | None = None, track_nam
             config = FirmwareConfig.from_image(image)
         except ConfigImageError as exc:
             raise LinkError(f"the robot's config does not parse: {exc}") from exc
+        check_teacher_laps(track, config, track_name)
         world = LineWorld(track, world_config)
         world.reset(seed=seed)
         session = Session(link, world, track)

@@ -8,7 +8,10 @@ import subprocess
 import sys
 from pathlib import Path
 
-from host.experiment import DEFAULT_VARIANT
+import pytest
+
+from host import cli
+from host.experiment import DEFAULT_VARIANT, firmware_link
 
 RING = str(Path(__file__).parent / "data" / "ring.json")
 DJSM = [sys.executable, "-m", "host.cli"]
@@ -77,3 +80,35 @@ def test_firmware_bad_port_is_a_clear_error(tmp_path: Path) -> None:
                         "--flash", str(tmp_path / "f.flash")], capture_output=True, text=True, timeout=60)
     assert p.returncode == 2
     assert "cannot open port" in p.stderr
+
+
+def _thin_ring(tmp_path: Path) -> Path:
+    """The ring with a line too thin for the sensors: valid as a file, but the built-in
+    teacher loses it within seconds, so no run on it could be judged."""
+    data = json.loads(Path(RING).read_text())
+    data["line_width_m"] = 0.002
+    path = tmp_path / "thin.json"
+    path.write_text(json.dumps(data))
+    return path
+
+
+def test_a_track_the_teacher_cannot_lap_is_refused_before_training(tmp_path: Path,
+                                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    thin, out, log = _thin_ring(tmp_path), tmp_path / "run.json", tmp_path / "run.jsonl"
+    assert cli.main(["run", "--track", str(thin), "--json", str(out), "--log", str(log)]) == 2
+    got = capsys.readouterr()
+    assert f"track {thin} is refused: the built-in teacher did not do 2 laps" in got.err
+    assert got.err.count("\n") == 1 and got.err.startswith("djsm run: error: ")
+    assert "training" not in got.out  # nothing was trained
+    assert not out.exists() and not log.exists()
+
+
+def test_evaluate_refuses_a_track_the_teacher_cannot_lap(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    flash = tmp_path / "robot.flash"
+    with firmware_link("inprocess", str(flash)):
+        pass  # a robot with the factory config and an empty knowledge base
+    code = cli.main(["evaluate", "--flash", str(flash), "--track", str(_thin_ring(tmp_path)), "--quiet",
+                     "--log", str(tmp_path / "e.jsonl")])
+    err = capsys.readouterr().err
+    assert code == 2 and "is refused: the built-in teacher did not do 2 laps" in err
+    assert "Traceback" not in err
