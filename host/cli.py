@@ -8,6 +8,7 @@ from collections.abc import Sequence
 
 from .commands import baseline, bench, config, evaluate, firmware, flash, kb, replay, report, results, run, sweep, view, vport
 from .errors import HostError
+from .outputs import check_outputs
 
 COMMANDS = (run, sweep, bench, firmware, config, flash, kb, replay, report, view, evaluate, baseline, results, vport)
 
@@ -25,6 +26,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
+        check_outputs(args)  # before any work: a run must not end by failing to write its JSON
         return int(args.handler(args))
     except HostError as exc:
         print(f"djsm {args.command}: error: {exc}", file=sys.stderr)

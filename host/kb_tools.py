@@ -49,6 +49,7 @@ from .errors import LinkError, NackError, UsageError
 from .experiment import firmware_link, kb_json
 from .kb_table import LABEL_WIDTH, format_kb
 from .link import Link
+from .outputs import write_text_whole
 from .session import KnowledgeBase, read_kb
 
 #: The file's keys for each table, in KbTable order.
@@ -239,10 +240,7 @@ def write_kb_file(path: str | Path, kb: KnowledgeBase, info: dict[str, Any] | No
     data = kb_to_json(kb)
     if info:
         data.update(info)
-    try:
-        Path(path).write_text(json.dumps(data, indent=2) + "\n")
-    except OSError as exc:
-        raise UsageError(f"cannot write {path}: {exc.strerror}") from exc
+    write_text_whole(path, json.dumps(data, indent=2) + "\n")
 
 
 def format_examples(positive: Sequence[int], negative: Sequence[int]) -> str:

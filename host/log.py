@@ -43,6 +43,7 @@ from sim import Observation
 
 from .errors import LogError
 from .link import Link
+from .outputs import Out, OutputPath
 from .session import Session
 
 LOG_FORMAT = "djsm-log"
@@ -406,10 +407,10 @@ def _enum_name(enum: Any, value: int) -> str:
 
 def add_log_options(parser: argparse.ArgumentParser) -> None:
     """``--log FILE`` and ``--mcap FILE`` on a command that runs a session."""
-    parser.add_argument("--log", metavar="FILE",
+    parser.add_argument("--log", metavar="FILE", action=OutputPath, kind=Out.FILE_IN_NEW_DIRS,
                         help=f"write the session log (JSON Lines) to FILE (default {DEFAULT_LOG_DIR}/djsm-<command>-"
                              "<UTC time>.jsonl)")
-    parser.add_argument("--mcap", metavar="FILE", help="also export the log as MCAP to FILE")
+    parser.add_argument("--mcap", metavar="FILE", action=OutputPath, help="also export the log as MCAP to FILE")
 
 
 def open_session_log(args: argparse.Namespace, command: str) -> SessionLog:

@@ -12,6 +12,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 from ..baseline import DEFAULT_BUDGETS, format_table, make_tasks, map_tasks, parse_budgets, summarise
 from ..experiment import DEFAULT_TRACK, DEFAULT_VARIANT, RunSpec
+from ..outputs import OutputPath
 from ..qlearning import QParams
 from .common import VARIANTS, require_at_least_one, write_json
 
@@ -28,7 +29,7 @@ def register(p: argparse.ArgumentParser) -> None:
                    help="training budgets, simulated seconds, comma-separated (default %(default)s)")
     p.add_argument("--variant", default=DEFAULT_VARIANT, choices=VARIANTS, help="DJSM variant")
     p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
-    p.add_argument("--json", metavar="FILE", help="write the summary and every run as JSON to FILE")
+    p.add_argument("--json", metavar="FILE", action=OutputPath, help="write the summary and every run as JSON to FILE")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 

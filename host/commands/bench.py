@@ -10,8 +10,9 @@ from pathlib import Path
 from typing import Any
 
 from ..bench import format_bench, readme_speed, run_bench
-from ..doc_blocks import update_file
+from ..doc_blocks import read_block, read_text, update_file
 from ..errors import UsageError
+from ..outputs import Out, OutputPath
 from .common import read_json, write_json
 
 NAME = "bench"
@@ -19,10 +20,10 @@ HELP = "measure the speed figures of the project"
 
 
 def register(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--json", metavar="FILE", help="write the figures as JSON to FILE")
+    p.add_argument("--json", metavar="FILE", action=OutputPath, help="write the figures as JSON to FILE")
     p.add_argument("--quick", action="store_true", help="short measurements (a smoke test, not figures)")
     p.add_argument("--track", help="track of the timed runs (default: the default track)")
-    p.add_argument("--readme", metavar="FILE",
+    p.add_argument("--readme", metavar="FILE", action=OutputPath, kind=Out.EXISTING,
                    help="also rewrite the block '<!-- djsm:speed -->' of this Markdown file with the figures")
     p.add_argument("--from-json", metavar="FILE",
                    help="measure nothing: take the figures of an earlier --json (to rewrite --readme)")
@@ -42,6 +43,9 @@ def machine() -> dict[str, Any]:
 
 
 def main(args: argparse.Namespace) -> int:
+    if args.readme:
+        # A README without the block fails now, not after the measurements.
+        read_block(read_text(args.readme), "speed", args.readme)
     if args.from_json:
         results = read_json(args.from_json)
     else:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 from typing import Any
 
 from protocol import ConflictPolicy, Variant
@@ -13,6 +12,7 @@ from sim import BUILTIN_TRACKS
 from ..doc_blocks import read_text
 from ..errors import UsageError
 from ..experiment import DEFAULT_MAX_TRAIN_LAPS, DEFAULT_MAX_TRAIN_S, DEFAULT_TRACK, DEFAULT_VARIANT, RUN_MODES, RunSpec
+from ..outputs import OutputPath, write_text_whole
 
 VARIANTS = [v.name.lower() for v in Variant]
 CONFLICTS = [c.name.lower() for c in ConflictPolicy]
@@ -30,7 +30,7 @@ def add_run_options(p: argparse.ArgumentParser, target_required: bool = False) -
                    help="cap on simulated training time, s (default %(default)s)")
     p.add_argument("--max-train-laps", type=float, default=DEFAULT_MAX_TRAIN_LAPS,
                    help="also stop training after this many laps of progress (default %(default)s; 0: no such cap)")
-    p.add_argument("--json", metavar="FILE", help="write the result as JSON to FILE")
+    p.add_argument("--json", metavar="FILE", action=OutputPath, help="write the result as JSON to FILE")
 
 
 def spec_from(args: argparse.Namespace, seed: int) -> RunSpec:
@@ -47,8 +47,9 @@ def require_at_least_one(**counts: int) -> None:
 
 
 def write_json(path: str | None, data: Any) -> None:
+    """``data`` as JSON into ``path`` (nothing for None); an earlier file survives a failed write."""
     if path:
-        Path(path).write_text(json.dumps(data, indent=2) + "\n")
+        write_text_whole(path, json.dumps(data, indent=2) + "\n")
 
 
 def read_json(path: str) -> Any:

@@ -12,6 +12,7 @@ from protocol.config_image import IMAGE_SIZE
 from .. import config_file, flasher, kb_tools
 from ..errors import LinkError, UsageError
 from ..log import add_log_options, open_session_log
+from ..outputs import OutputPath
 
 NAME = "config"
 HELP = "the robot's config file: init, build (to .bin / .hex), show (read back from a robot)"
@@ -21,13 +22,13 @@ def register(p: argparse.ArgumentParser) -> None:
     sub = p.add_subparsers(dest="config_command", required=True, metavar="{init,build,show}")
     init = sub.add_parser("init", help="write the factory defaults as a documented config file",
                           description="Write the factory defaults as a documented TOML config file.")
-    init.add_argument("-o", "--output", metavar="FILE", help="write to FILE (default: print)")
+    init.add_argument("-o", "--output", metavar="FILE", action=OutputPath, help="write to FILE (default: print)")
     init.set_defaults(config_handler=_init)
 
     build = sub.add_parser("build", help="check a config file and compile it to the binary image",
                            description="Check a TOML config file and compile it to the binary config image.")
     build.add_argument("file", metavar="FILE", help="the TOML config file")
-    build.add_argument("-o", "--output", metavar="OUT", required=True,
+    build.add_argument("-o", "--output", metavar="OUT", required=True, action=OutputPath,
                        help="OUT.bin (the raw image) or OUT.hex (Intel HEX, the image at address 0)")
     build.set_defaults(config_handler=_build)
 

@@ -15,6 +15,7 @@ from ..experiment import DEFAULT_TRACK, evaluate_only
 from ..kb_table import format_kb
 from ..kb_tools import flash_status_text
 from ..log import add_log_options, open_session_log
+from ..outputs import OutputPath
 from .common import write_json
 
 NAME = "evaluate"
@@ -31,7 +32,7 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=1, help="seed of the simulated sensors' noise (default 1)")
     p.add_argument("--inprocess", action="store_true",
                    help="run the firmware in this process on an in-memory port (faster; same bytes)")
-    p.add_argument("--json", metavar="FILE", help="write the result as JSON to FILE")
+    p.add_argument("--json", metavar="FILE", action=OutputPath, help="write the result as JSON to FILE")
     p.add_argument("--quiet", action="store_true", help="no live dashboard")
     add_log_options(p)
 

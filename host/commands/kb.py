@@ -6,6 +6,7 @@ import argparse
 
 from .. import kb_tools
 from ..log import add_log_options, open_session_log
+from ..outputs import OutputPath
 
 NAME = "kb"
 HELP = "the robot's knowledge base: dump, load, clear (over the link), show (from a flash file)"
@@ -16,7 +17,7 @@ def register(p: argparse.ArgumentParser) -> None:
     dump = sub.add_parser("dump", help="read the knowledge base from the robot",
                           description="Read the knowledge base from the robot and print it as the paper's table.")
     dump.add_argument("--port", metavar="DEVICE", required=True, help="the robot's serial device or pyserial URL")
-    dump.add_argument("--json", metavar="FILE", help="also write it as a knowledge-base file (JSON)")
+    dump.add_argument("--json", metavar="FILE", action=OutputPath, help="also write it as a knowledge-base file (JSON)")
     add_log_options(dump)
     dump.set_defaults(kb_handler=_dump)
 
@@ -40,7 +41,7 @@ def register(p: argparse.ArgumentParser) -> None:
                           description="Print the knowledge base the robot would boot with from a flash file, "
                                       "and what it found damaged. The file is not changed.")
     show.add_argument("--flash", metavar="FILE", required=True, help="the flash (EEPROM) file")
-    show.add_argument("--json", metavar="FILE", help="also write it as a knowledge-base file (JSON)")
+    show.add_argument("--json", metavar="FILE", action=OutputPath, help="also write it as a knowledge-base file (JSON)")
     add_log_options(show)
     show.set_defaults(kb_handler=_show)
 

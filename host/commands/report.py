@@ -4,13 +4,16 @@ from __future__ import annotations
 
 import argparse
 
+from ..outputs import Out, OutputPath
+
 NAME = "report"
 HELP = "draw the figures of a session log (PNG) and a one-page summary"
 
 
 def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("log", metavar="LOG", help="a session log (JSON Lines) written by djsm")
-    p.add_argument("-o", "--out", metavar="DIR", required=True, help="directory for the PNG files and summary.md")
+    p.add_argument("-o", "--out", metavar="DIR", required=True, action=OutputPath, kind=Out.DIR,
+                   help="directory for the PNG files and summary.md (made when missing)")
 
 
 def main(args: argparse.Namespace) -> int:

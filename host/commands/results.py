@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from ..doc_blocks import read_block, read_text
+from ..outputs import Out, OutputPath
 from ..results import ABLATION, Plan, regenerate
 from .bench import machine
 
@@ -15,14 +16,15 @@ HELP = "run the result sweeps (resuming) and write docs/results.md with its figu
 
 
 def register(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--out", default="docs", help="folder of results.md; runs and figures go to OUT/results/")
+    p.add_argument("--out", default="docs", action=OutputPath, kind=Out.DIR,
+                   help="folder of results.md; runs and figures go to OUT/results/")
     p.add_argument("--seeds", type=int, default=100, help="seeds per target and track for sections 1 and 2")
     p.add_argument("--ablation-seeds", type=int, default=30, help="seeds per variant and target of the ablation")
     p.add_argument("--baseline-seeds", type=int, default=10, help="seeds per budget of the Q-learning comparison")
     p.add_argument("--ablation", default=",".join(ABLATION), help="comma-separated variants for the ablation table")
     p.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
     p.add_argument("--no-run", action="store_true", help="write the page from the stored runs only")
-    p.add_argument("--readme", metavar="FILE",
+    p.add_argument("--readme", metavar="FILE", action=OutputPath, kind=Out.EXISTING,
                    help="also rewrite the block '<!-- djsm:learning -->' of this Markdown file")
 
 

@@ -19,6 +19,7 @@ from ..errors import HostError
 from ..experiment import TickCallback, run_experiment
 from ..kb_table import format_kb, summary_line
 from ..log import add_log_options, open_session_log
+from ..outputs import OutputPath
 from ..session import Session
 from .common import add_run_options, spec_from, write_json
 
@@ -32,7 +33,8 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--port", metavar="DEVICE",
                    help="a firmware already running on this device or pyserial URL; "
                         "without it the firmware model is started on a fresh virtual port")
-    p.add_argument("--flash", metavar="FILE", help="keep the firmware's flash in FILE (with the firmware started here); "
+    p.add_argument("--flash", metavar="FILE", action=OutputPath,
+                   help="keep the firmware's flash in FILE (with the firmware started here); "
                         "the knowledge base learned is saved there at the end")
     p.add_argument("--inprocess", action="store_true",
                    help="run the firmware in this process on an in-memory port (faster; same bytes)")

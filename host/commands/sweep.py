@@ -10,6 +10,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from ..sweep import map_runs, seed_specs, summarise, summary_figure
+from ..outputs import OutputPath
 from .common import add_run_options, require_at_least_one, spec_from, write_json
 
 NAME = "sweep"
@@ -21,7 +22,7 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seeds", type=int, required=True, help="number of runs (seeds 1..N)")
     p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.add_argument("--figure", metavar="PNG", help="draw a summary figure of the runs into PNG")
+    p.add_argument("--figure", metavar="PNG", action=OutputPath, help="draw a summary figure of the runs into PNG")
 
 
 def main(args: argparse.Namespace) -> int:

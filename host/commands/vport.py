@@ -11,10 +11,9 @@ import json
 import os
 import signal
 import time
-from pathlib import Path
 from typing import Any
 
-from ..errors import UsageError
+from ..outputs import OutputPath, write_text_whole
 from ..transports.pty_pair import PtyPair
 from ..vport import Channel, LineModel, describe
 
@@ -30,7 +29,8 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--garbage", type=float, default=0.0,
                    help="before each byte, a burst of 1..16 random bytes with this probability")
     p.add_argument("--seed", type=int, default=1, help="seed of the faults, so a line can be replayed (default 1)")
-    p.add_argument("--json", metavar="FILE", help="write what the relay did as JSON to FILE when stopped")
+    p.add_argument("--json", metavar="FILE", action=OutputPath,
+                   help="write what the relay did as JSON to FILE when stopped")
 
 
 def _lines(args: argparse.Namespace) -> tuple[LineModel, LineModel]:
@@ -73,8 +73,5 @@ def main(args: argparse.Namespace) -> int:
             "a_to_b": a_to_b.stats.as_json(),
             "b_to_a": b_to_a.stats.as_json(),
         }
-        try:
-            Path(args.json).write_text(json.dumps(report, indent=2) + "\n")
-        except OSError as exc:
-            raise UsageError(f"cannot write {args.json}: {exc.strerror}") from exc
+        write_text_whole(args.json, json.dumps(report, indent=2) + "\n")
     return 0
