@@ -112,3 +112,21 @@ def test_evaluate_refuses_a_track_the_teacher_cannot_lap(tmp_path: Path, capsys:
     err = capsys.readouterr().err
     assert code == 2 and "is refused: the built-in teacher did not do 2 laps" in err
     assert "Traceback" not in err
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["--max-train-s", "-5"], "--max-train-s -5: give the seconds of simulated training, above 0"),
+    (["--max-train-s", "0"], "--max-train-s 0: give the seconds"),
+    (["--max-train-s", "nan"], "--max-train-s nan: give the seconds"),
+    (["--max-train-laps", "-1"], "--max-train-laps -1: give the laps of training, above 0 (or 0 for no lap cap)"),
+    (["--max-train-laps", "inf"], "--max-train-laps inf: give the laps"),
+])
+@pytest.mark.parametrize("command", ["run", "sweep"])
+def test_a_training_cap_that_is_not_positive_is_refused(command: str, argv: list[str], message: str,
+                                                        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "out.json"
+    head = ["sweep", "--target", "P2", "--seeds", "1"] if command == "sweep" else ["run"]
+    assert cli.main([*head, "--track", RING, "--quiet", "--json", str(out), *argv]) == 2
+    got = capsys.readouterr()
+    assert got.err.startswith(f"djsm {command}: error: {message}") and got.err.count("\n") == 1
+    assert got.out == "" and not out.exists()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from typing import Any
 
 from protocol import ConflictPolicy, Variant
@@ -34,6 +35,13 @@ def add_run_options(p: argparse.ArgumentParser, target_required: bool = False) -
 
 
 def spec_from(args: argparse.Namespace, seed: int) -> RunSpec:
+    """The RunSpec of the run options (UsageError, naming the option, for a bad cap)."""
+    if not (math.isfinite(args.max_train_s) and args.max_train_s > 0):
+        raise UsageError(f"--max-train-s {args.max_train_s:g}: give the seconds of simulated training, above 0")
+    # 0 keeps its documented meaning, no lap cap; a negative cap would end training at once.
+    if not (math.isfinite(args.max_train_laps) and args.max_train_laps >= 0):
+        raise UsageError(f"--max-train-laps {args.max_train_laps:g}: give the laps of training, above 0 "
+                         "(or 0 for no lap cap)")
     return RunSpec(target=args.target, seed=seed, track=args.track, variant=args.variant, mode=args.mode,
                    conflict=args.conflict, max_train_s=args.max_train_s,
                    max_train_laps=args.max_train_laps or None)
