@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import argparse
 import os
+import shutil
 import signal
 import sys
+import tempfile
 from collections.abc import Sequence
 
 import serial
@@ -28,17 +30,32 @@ def build_parser(prog: str = "python -m firmware_model") -> argparse.ArgumentPar
     return p
 
 
+def _capacity_in(path: str) -> tuple[int, ...]:
+    """The table capacities of the config in the flash file at ``path``, which stays as it is.
+
+    Opening a flash file formats it when it is short, so the map is read from a copy."""
+    with tempfile.TemporaryDirectory(prefix="djsm-fw-") as tmp:
+        copy = os.path.join(tmp, "robot.flash")
+        shutil.copyfile(path, copy)
+        flash = Flash(copy)
+        try:
+            return tuple(flash.load_config().config.capacity)
+        finally:
+            flash.close()
+
+
 def main(argv: Sequence[str] | None = None, prog: str = "python -m firmware_model") -> int:
     args = build_parser(prog).parse_args(argv)
     if args.memory_map:
         capacity = FirmwareConfig().capacity
         if os.path.exists(args.flash):  # the map of the config in that flash, else the defaults
             try:
-                flash = Flash(args.flash)
-                capacity = flash.load_config().config.capacity
-                flash.close()
+                capacity = _capacity_in(args.flash)
             except FirmwareError as exc:
                 print(f"error: {exc}", file=sys.stderr)
+                return 2
+            except OSError as exc:
+                print(f"error: cannot read flash file {args.flash}: {exc.strerror}", file=sys.stderr)
                 return 2
         print(mm.format_map(capacity))
         return 0

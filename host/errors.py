@@ -29,3 +29,7 @@ class UsageError(HostError):
 
 class LogError(HostError):
     """A session log cannot be written, or a file read as one is not a djsm log."""
+
+
+class FlashProblemError(HostError):
+    """``--strict``: the robot's flash had a damaged region, or it holds no knowledge base."""

@@ -388,12 +388,14 @@ def run_experiment(spec: RunSpec, where: str = "subprocess", flash: str | None =
 
 def evaluate_only(where: str = "subprocess", flash: str | None = None, track_name: str = DEFAULT_TRACK,
                   seed: int = 1, on_tick: TickCallback | None = None, world_config: WorldConfig = WorldConfig(),
-                  attach: Callable[[Link], None] | None = None) -> dict[str, Any]:
+                  attach: Callable[[Link], None] | None = None,
+                  check: Callable[[Link], None] | None = None) -> dict[str, Any]:
     """DESIGN section 5 on what the robot already knows: its own config, no upload, no learning.
 
     ``where`` as for :func:`firmware_link`; with ``flash`` the firmware boots from that
-    file.  ``seed`` seeds the simulated sensors' noise.  The ``evaluation`` block is
-    the one :func:`run_experiment` writes.
+    file.  ``seed`` seeds the simulated sensors' noise.  ``check`` sees the link once
+    the robot's config is read, before the evaluation, and may refuse it by raising.
+    The ``evaluation`` block is the one :func:`run_experiment` writes.
     """
     try:
         track = load_track(track_name)
@@ -409,6 +411,8 @@ def evaluate_only(where: str = "subprocess", flash: str | None = None, track_nam
         except ConfigImageError as exc:
             raise LinkError(f"the robot's config does not parse: {exc}") from exc
         check_teacher_laps(track, config, track_name)
+        if check is not None:
+            check(link)
         world = LineWorld(track, world_config)
         world.reset(seed=seed)
         session = Session(link, world, track)

@@ -73,6 +73,14 @@ def flash_status_text(bits: int) -> str:
     return "; ".join(found) if found else "ok"
 
 
+def flash_problems(flash_status: int, kb: KnowledgeBase | None = None) -> list[str]:
+    """What boot found wrong in flash, and an empty ``kb``, in words (none: all well)."""
+    found = [text for bit, text in FLASH_STATUS_TEXT.items() if flash_status & bit]
+    if kb is not None and not any(tables(kb)):
+        found.append("no knowledge base: none was saved, or an empty one")
+    return found
+
+
 def tables(kb: KnowledgeBase) -> tuple[tuple[int, ...], ...]:
     """The four tables in KbTable order."""
     return (kb.examples_pos, kb.examples_neg, kb.hypotheses_pos, kb.hypotheses_neg)
@@ -277,8 +285,8 @@ def robot_link(port: str | None = None, flash: str | Path | None = None,
 
     ``attach`` sees the link before its first frame (a session log).
 
-    The copy keeps a read-only look read-only: boot formats a missing or short file,
-    and the user's file is not to be changed by looking at it.
+    The firmware boots from a copy of ``flash`` (:func:`flash_copy`): a look at a
+    flash file never changes it.
     """
     if (port is None) == (flash is None):
         raise UsageError("give either --port DEVICE (a robot on a serial port) or --flash FILE (a flash file)")
@@ -286,7 +294,19 @@ def robot_link(port: str | None = None, flash: str | Path | None = None,
         with firmware_link(port, attach=attach) as link:
             yield link, _hello(link)
         return
-    source = Path(flash)  # type: ignore[arg-type]
+    with flash_copy(flash) as copy:  # type: ignore[arg-type]
+        with firmware_link("inprocess", str(copy), attach=attach) as link:
+            yield link, _hello(link)
+
+
+@contextmanager
+def flash_copy(flash: str | Path) -> Iterator[Path]:
+    """A temporary copy of the flash file ``flash``, for a firmware that only reads it.
+
+    Boot formats a missing or short file and writes the factory config into an empty
+    slot; on the copy that changes nothing the user keeps.
+    """
+    source = Path(flash)
     if not source.is_file():
         raise UsageError(f"no flash file {source}")
     with tempfile.TemporaryDirectory(prefix="djsm-") as tmp:
@@ -295,8 +315,7 @@ def robot_link(port: str | None = None, flash: str | Path | None = None,
             shutil.copyfile(source, copy)
         except OSError as exc:
             raise UsageError(f"cannot read flash file {source}: {exc.strerror}") from exc
-        with firmware_link("inprocess", str(copy), attach=attach) as link:
-            yield link, _hello(link)
+        yield copy
 
 
 def _hello(link: Link) -> Hello:

@@ -5,13 +5,15 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
+from collections.abc import Sequence
 from typing import Any
 
 from protocol import ConflictPolicy, Variant
 from sim import BUILTIN_TRACKS
 
 from ..doc_blocks import read_text
-from ..errors import UsageError
+from ..errors import FlashProblemError, UsageError
 from ..experiment import DEFAULT_MAX_TRAIN_LAPS, DEFAULT_MAX_TRAIN_S, DEFAULT_TRACK, DEFAULT_VARIANT, RUN_MODES, RunSpec
 from ..outputs import OutputPath, write_text_whole
 
@@ -67,3 +69,17 @@ def read_json(path: str) -> Any:
         return json.loads(text)
     except ValueError as exc:
         raise UsageError(f"{path} is not JSON: {exc}") from exc
+
+
+def add_strict_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--strict", action="store_true",
+                   help="exit with code 2 when boot found a damaged region in flash (a knowledge-base copy, "
+                        "a config slot, a short file) or there is no knowledge base")
+
+
+def warn_flash(command: str, where: str, problems: Sequence[str], strict: bool) -> None:
+    """Each problem as a warning on stderr; with ``strict`` they end the command."""
+    for problem in problems:
+        print(f"djsm {command}: warning: {where}: {problem}", file=sys.stderr, flush=True)
+    if strict and problems:
+        raise FlashProblemError(f"--strict: {where}: {'; '.join(problems)}")

@@ -13,6 +13,7 @@ from .. import config_file, flasher, kb_tools
 from ..errors import LinkError, UsageError
 from ..log import add_log_options, open_session_log
 from ..outputs import OutputPath
+from .common import warn_flash
 
 NAME = "config"
 HELP = "the robot's config file: init, build (to .bin / .hex), show (read back from a robot)"
@@ -89,4 +90,5 @@ def _show(args: argparse.Namespace) -> int:
         "Every key, its unit and range: docs/config.md.",
     )
     sys.stdout.write(config_file.format_config(config, header))
+    warn_flash(NAME, where, kb_tools.flash_problems(found), strict=False)
     return 0

@@ -3,20 +3,23 @@
 from __future__ import annotations
 
 import argparse
+from contextlib import ExitStack
 from pathlib import Path
 
 from protocol.limits import DEFAULT_BAUD
 from protocol.words import parse_word
 from sim import BUILTIN_TRACKS, SimError, load_track
 
+from .. import kb_tools
 from ..dashboard import Dashboard
 from ..errors import UsageError
 from ..experiment import DEFAULT_TRACK, evaluate_only
 from ..kb_table import format_kb
 from ..kb_tools import flash_status_text
+from ..link import Link
 from ..log import add_log_options, open_session_log
 from ..outputs import OutputPath
-from .common import write_json
+from .common import add_strict_option, warn_flash, write_json
 
 NAME = "evaluate"
 HELP = "evaluate the robot's saved knowledge base in work mode (four starts), learning nothing"
@@ -34,6 +37,7 @@ def register(p: argparse.ArgumentParser) -> None:
                    help="run the firmware in this process on an in-memory port (faster; same bytes)")
     p.add_argument("--json", metavar="FILE", action=OutputPath, help="write the result as JSON to FILE")
     p.add_argument("--quiet", action="store_true", help="no live dashboard")
+    add_strict_option(p)
     add_log_options(p)
 
 
@@ -43,16 +47,25 @@ def main(args: argparse.Namespace) -> int:
     if not 0 <= args.seed <= 0xFFFFFFFF:
         raise UsageError(f"--seed {args.seed} out of range 0..4294967295")
     where = args.port or ("inprocess" if args.inprocess else "subprocess")
-    with open_session_log(args, NAME) as log:
+    robot = f"port {args.port}" if args.port else f"flash file {args.flash}"
+
+    def check(link: Link) -> None:
+        # Before the evaluation: with --strict a damaged flash costs no four starts.
+        kb = kb_tools.read_kb(link)
+        warn_flash(NAME, robot, kb_tools.flash_problems(kb_tools.status(link).flash_status, kb), args.strict)
+
+    with ExitStack() as stack:
+        # Evaluating only reads the robot: the firmware boots from a copy, since boot
+        # formats a short file and fills an empty config slot.
+        flash = str(stack.enter_context(kb_tools.flash_copy(args.flash))) if args.flash else None
+        log = stack.enter_context(open_session_log(args, NAME))
         log.meta(where=where, flash=args.flash, seed=args.seed, baud=DEFAULT_BAUD,
                  track=_track_dict(args.track))
-        if args.quiet:
-            result = evaluate_only(where, args.flash, args.track, args.seed, on_tick=log.on_tick, attach=log.attach)
-        else:
-            with Dashboard() as dashboard:
-                log.subscribe(dashboard.apply)
-                result = evaluate_only(where, args.flash, args.track, args.seed, on_tick=log.on_tick,
-                                       attach=log.attach)
+        with ExitStack() as shown:
+            if not args.quiet:
+                log.subscribe(shown.enter_context(Dashboard()).apply)
+            result = evaluate_only(where, flash, args.track, args.seed, on_tick=log.on_tick, attach=log.attach,
+                                   check=check)
         log.event("result", result=result)
         print(format_kb([parse_word(w) for w in result["positive"]], [parse_word(w) for w in result["negative"]],
                         result["result"]))

@@ -13,6 +13,7 @@ from .. import config_file, flasher, kb_tools
 from ..errors import UsageError
 from ..experiment import firmware_link
 from ..log import add_log_options, open_session_log
+from .common import warn_flash
 
 NAME = "flash"
 HELP = "check a config file, upload it to the robot, read it back and report the new config CRC"
@@ -58,4 +59,5 @@ def main(args: argparse.Namespace) -> int:
         print(f"flashed {args.file}: the robot runs config CRC 0x{hello.config_crc:08X} "
               f"(was 0x{old.config_crc:08X}), read back and verified{faults}")
         print(f"flash: {kb_tools.flash_status_text(after.flash_status)}")
+        warn_flash(NAME, f"port {args.port}", kb_tools.flash_problems(after.flash_status), strict=False)
     return 0

@@ -7,6 +7,7 @@ import argparse
 from .. import kb_tools
 from ..log import add_log_options, open_session_log
 from ..outputs import OutputPath
+from .common import add_strict_option, warn_flash
 
 NAME = "kb"
 HELP = "the robot's knowledge base: dump, load, clear (over the link), show (from a flash file)"
@@ -18,6 +19,7 @@ def register(p: argparse.ArgumentParser) -> None:
                           description="Read the knowledge base from the robot and print it as the paper's table.")
     dump.add_argument("--port", metavar="DEVICE", required=True, help="the robot's serial device or pyserial URL")
     dump.add_argument("--json", metavar="FILE", action=OutputPath, help="also write it as a knowledge-base file (JSON)")
+    add_strict_option(dump)
     add_log_options(dump)
     dump.set_defaults(kb_handler=_dump)
 
@@ -42,6 +44,7 @@ def register(p: argparse.ArgumentParser) -> None:
                                       "and what it found damaged. The file is not changed.")
     show.add_argument("--flash", metavar="FILE", required=True, help="the flash (EEPROM) file")
     show.add_argument("--json", metavar="FILE", action=OutputPath, help="also write it as a knowledge-base file (JSON)")
+    add_strict_option(show)
     add_log_options(show)
     show.set_defaults(kb_handler=_show)
 
@@ -57,6 +60,8 @@ def _print_and_save(args: argparse.Namespace, port: str | None, flash: str | Non
             kb = kb_tools.read_kb(link)
             found = kb_tools.status(link).flash_status
         print(kb_tools.format_report(kb, found, hello.config_crc))
+        where = f"port {port}" if port else f"flash file {flash}"
+        warn_flash(NAME, where, kb_tools.flash_problems(found, kb), args.strict)
         if args.json:
             kb_tools.write_kb_file(args.json, kb, {
                 "config_crc": f"0x{hello.config_crc:08X}",

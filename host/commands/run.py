@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import sys
 from contextlib import ExitStack
+from pathlib import Path
 from typing import Any
 
 from rich.console import Console
@@ -68,6 +70,22 @@ def faults_line(result: dict[str, Any]) -> str:
     return "faults survived: " + "; ".join(parts) if parts else ""
 
 
+def flash_lines(path: str, size_before: int | None, result: dict[str, Any]) -> list[str]:
+    """What a run did to its ``--flash`` file (``size_before``: None when it did not exist)."""
+    fw = result["firmware"]
+    lines = []
+    if size_before is None:
+        lines.append(f"created ({fw['eeprom_total']} bytes)")
+    elif size_before != fw["eeprom_total"]:
+        lines.append(f"was {size_before} bytes, not {fw['eeprom_total']}: formatted to {fw['eeprom_total']} "
+                     "bytes, the regions that were readable kept")
+    examples = result["examples"]
+    lines.append(f"now holds the run's config (CRC {fw['config_crc']}) and the knowledge base learned "
+                 f"({len(result['positive'])} (+) / {len(result['negative'])} (-) hypotheses, "
+                 f"{len(examples['positive'])} (+) / {len(examples['negative'])} (-) examples)")
+    return [f"flash file {path}: {line}" for line in lines]
+
+
 def main(args: argparse.Namespace) -> int:
     spec = spec_from(args, args.seed)
     spec.check()  # a bad target or track is reported before anything starts
@@ -75,6 +93,7 @@ def main(args: argparse.Namespace) -> int:
         raise HostError("--flash names the flash of a firmware started here; it cannot go with --port")
     where = args.port or ("inprocess" if args.inprocess else "subprocess")
     track = spec.load_track()
+    flash_size = Path(args.flash).stat().st_size if args.flash and Path(args.flash).is_file() else None
     with open_session_log(args, NAME) as log:
         log.meta(spec=dataclasses.asdict(spec), where=where, track=track.to_dict(), baud=DEFAULT_BAUD,
                  control_period_ms=spec.firmware_config().control_period_ms)
@@ -94,5 +113,8 @@ def main(args: argparse.Namespace) -> int:
         faults = faults_line(result)
         if faults:
             print(faults)  # one line, whatever the width: a log reader or a test greps for it
+        if args.flash:
+            for line in flash_lines(args.flash, flash_size, result):
+                print(f"djsm run: {line}", file=sys.stderr)
         write_json(args.json, result)
     return 0
