@@ -315,6 +315,15 @@ def config_values(config: FirmwareConfig) -> dict[str, dict[str, Any]]:
     }
 
 
+def config_changes(old: FirmwareConfig, new: FirmwareConfig) -> list[tuple[str, str, str]]:
+    """Every setting that differs, as (``section.key``, old value, new value) in the file's
+    spelling and order, e.g. ``("learning.timeout_ms", "3000", "2000")``."""
+    before, after = config_values(old), config_values(new)
+    return [(f"{section}.{key}", _show(value), _show(after[section][key]))
+            for section, values in before.items() for key, value in values.items()
+            if value != after[section][key]]
+
+
 FILE_HEADER = (
     "DJSM line-robot: the firmware's config.",
     "Check and compile it with `djsm config build FILE -o OUT.bin|OUT.hex`,",

@@ -322,17 +322,21 @@ def firmware_json(hello: Hello, status: Telemetry, session: Session) -> dict[str
 
 def run_experiment(spec: RunSpec, where: str = "subprocess", flash: str | None = None,
                    on_tick: TickCallback | None = None, world_config: WorldConfig = WorldConfig(),
-                   attach: Callable[[Link], None] | None = None) -> dict[str, Any]:
+                   attach: Callable[[Link], None] | None = None,
+                   before_upload: Callable[[Link], None] | None = None) -> dict[str, Any]:
     """Configure the firmware, train, evaluate; the JSON of DESIGN section 6.
 
     ``attach`` is called with the link before its first frame, for observers such as
-    a log that taps every frame.
+    a log that taps every frame; ``before_upload`` just before the run's config
+    replaces the robot's (to read what it replaces).
     """
     spec.check()
     config = spec.firmware_config()
     track = spec.load_track()
     wall0 = time.perf_counter()
     with firmware_link(where, flash, attach) as link:
+        if before_upload is not None:
+            before_upload(link)
         hello = flasher.upload(link, config)
         link.command(KbClear())
         world = LineWorld(track, world_config)

@@ -133,3 +133,20 @@ def test_flash_a_built_hex_image_and_show_a_flash_file_offline(robot: Robot, tmp
     assert robot.flash.read_bytes() == before  # looking does not change the file
     assert cli.main(["config", "show", "--flash", str(tmp_path / "none.flash")]) == 2
     assert "no flash file" in capsys.readouterr().err
+
+
+def test_run_on_a_flashed_robot_says_which_settings_it_replaces(robot: Robot, tmp_path: Path,
+                                                                capsys: pytest.CaptureFixture[str]) -> None:
+    mine = tmp_path / "robot.toml"
+    mine.write_text('[learning]\ntimeout_ms = 3000\nvariant = "paper"\n')
+    log = ["--log", str(tmp_path / "s.jsonl")]
+    assert cli.main(["flash", str(mine), "--port", robot.port, "--quiet", *log]) == 0
+    capsys.readouterr()
+    ring = str(Path(__file__).parent / "data" / "ring.json")
+    assert cli.main(["run", "--port", robot.port, "--variant", "paper", "--track", ring, "--max-train-s", "3",
+                     "--quiet", *log]) == 0
+    err = capsys.readouterr().err.splitlines()
+    changed = [line for line in err if line.startswith("djsm run:   ")]
+    assert "djsm run: the run's config replaces 1 setting(s) on the robot (old -> new; " \
+           "`djsm flash FILE` puts a config back):" in err
+    assert changed == ["djsm run:   learning.timeout_ms  3000 -> 2000"]  # the variant was the same: not listed

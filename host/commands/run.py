@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
+from collections.abc import Sequence
 from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
@@ -16,10 +17,12 @@ from protocol.limits import DEFAULT_BAUD
 from protocol.words import parse_word
 from sim import Observation
 
+from .. import config_file, kb_tools
 from ..dashboard import Dashboard
-from ..errors import HostError
+from ..errors import HostError, LinkError
 from ..experiment import TickCallback, run_experiment
 from ..kb_table import format_kb, summary_line
+from ..link import Link
 from ..log import add_log_options, open_session_log
 from ..outputs import OutputPath
 from ..session import Session
@@ -86,6 +89,16 @@ def flash_lines(path: str, size_before: int | None, result: dict[str, Any]) -> l
     return [f"flash file {path}: {line}" for line in lines]
 
 
+def settings_lines(changes: Sequence[tuple[str, str, str]]) -> list[str]:
+    """The settings the run's config changes on the robot (``config_changes``), for stderr."""
+    if not changes:
+        return []
+    width = max(len(key) for key, _, _ in changes)
+    return ([f"the run's config replaces {len(changes)} setting(s) on the robot (old -> new; "
+             "`djsm flash FILE` puts a config back):"]
+            + [f"  {key:<{width}}  {before} -> {after}" for key, before, after in changes])
+
+
 def main(args: argparse.Namespace) -> int:
     spec = spec_from(args, args.seed)
     spec.check()  # a bad target or track is reported before anything starts
@@ -97,6 +110,20 @@ def main(args: argparse.Namespace) -> int:
     with open_session_log(args, NAME) as log:
         log.meta(spec=dataclasses.asdict(spec), where=where, track=track.to_dict(), baud=DEFAULT_BAUD,
                  control_period_ms=spec.firmware_config().control_period_ms)
+
+        def compare(link: Link) -> None:
+            # A robot flashed by hand (djsm flash) loses its settings to the run's: say which.
+            try:
+                old = kb_tools.read_config(link)
+            except LinkError as exc:
+                print(f"djsm run: warning: the robot's config could not be read before the upload ({exc}); "
+                      "the run's config replaces it", file=sys.stderr, flush=True)
+                return
+            changes = config_file.config_changes(old, spec.firmware_config())
+            log.event("settings_replaced", changes=[list(c) for c in changes])
+            for line in settings_lines(changes):
+                print(f"djsm run: {line}", file=sys.stderr, flush=True)
+
         with ExitStack() as stack:
             ticks: list[TickCallback] = [log.on_tick]
             if not args.quiet:
@@ -105,7 +132,8 @@ def main(args: argparse.Namespace) -> int:
                 from ..view import WorldView  # pygame is optional: load it only when asked
 
                 ticks.append(stack.enter_context(WorldView(track, title=f"djsm run, seed {spec.seed}")).on_tick)
-            result = run_experiment(spec, where, args.flash, on_tick=_chain(ticks), attach=log.attach)
+            result = run_experiment(spec, where, args.flash, on_tick=_chain(ticks), attach=log.attach,
+                                    before_upload=compare if args.port or flash_size is not None else None)
         log.event("result", result=result)
         print(format_kb([parse_word(w) for w in result["positive"]], [parse_word(w) for w in result["negative"]],
                         result["result"]))
