@@ -427,33 +427,54 @@ def iter_records(path: str | Path) -> Iterator[Record]:
     """Every record of a log in order, header first.
 
     A last line cut short (the process died mid-write) is skipped; a broken line
-    anywhere else is a LogError.
+    anywhere else is a LogError, and so is a file that does not start with a header
+    (an empty file, text that is not JSON, bytes that are not text).
     """
     path = Path(path)
+    not_a_log = f"{path} is not a djsm session log (it does not start with a {LOG_FORMAT} header)"
     try:
         fh = open(path, encoding="utf-8")
     except OSError as exc:
         raise LogError(f"cannot read the log {path}: {exc.strerror or exc}") from exc
     with fh:
         pending: tuple[int, str] | None = None
-        for number, line in enumerate(fh, start=1):
-            if pending is not None:
-                raise LogError(f"{path} line {pending[0]} is not a JSON record: {pending[1][:60]!r}")
-            try:
-                record = json.loads(line)
-            except json.JSONDecodeError:
-                if not line.endswith("\n"):
-                    return  # the cut-short tail of a crashed session
-                pending = (number, line)
-                continue
-            if number == 1 and not (isinstance(record, dict) and record.get("rec") == "header"
-                                    and record.get("format") == LOG_FORMAT):
-                raise LogError(f"{path} is not a djsm session log (no {LOG_FORMAT} header)")
-            if number == 1 and record.get("version", 0) > LOG_VERSION:
-                raise LogError(f"{path} is log version {record.get('version')}; this djsm reads up to {LOG_VERSION}")
-            yield record
-        if pending is not None and pending[0] == 1:
-            raise LogError(f"{path} is not a djsm session log (no {LOG_FORMAT} header)")
+        number = 0
+        try:
+            for number, line in enumerate(fh, start=1):
+                if pending is not None:
+                    raise LogError(f"{path} line {pending[0]} is not a JSON record: {pending[1][:60]!r}")
+                try:
+                    record = json.loads(line)
+                except json.JSONDecodeError:
+                    if number == 1:
+                        raise LogError(not_a_log) from None
+                    if not line.endswith("\n"):
+                        return  # the cut-short tail of a crashed session
+                    pending = (number, line)
+                    continue
+                if number == 1:
+                    _check_header(record, path, not_a_log)
+                yield record
+        except UnicodeDecodeError as exc:
+            raise LogError(f"{path} is not a djsm session log (not UTF-8 text)") from exc
+        if number == 0:
+            raise LogError(f"{path} is empty: not a djsm session log")
+
+
+def _check_header(record: Any, path: Path, not_a_log: str) -> None:
+    if not (isinstance(record, dict) and record.get("rec") == "header" and record.get("format") == LOG_FORMAT):
+        raise LogError(not_a_log)
+    if record.get("version", 0) > LOG_VERSION:
+        raise LogError(f"{path} is log version {record.get('version')}; this djsm reads up to {LOG_VERSION}")
+
+
+def check_log(path: str | Path) -> None:
+    """LogError unless ``path`` starts as a djsm session log (reads its first record only)."""
+    records = iter_records(path)
+    try:
+        next(records)
+    finally:
+        records.close()
 
 
 @dataclasses.dataclass

@@ -86,3 +86,27 @@ def test_djsm_replay_prints_the_progress_and_the_link(live: tuple[LoggedRun, Das
     assert out.startswith(live_lines)
     stats = run.link.stats
     assert f"link: {stats.frames_tx} tx / {stats.frames_rx} rx frames, 0 bad; result {run.result['result']}" in out
+
+
+MALFORMED = [
+    ("empty", b"", "is empty: not a djsm session log"),
+    ("text", b"hello world", "is not a djsm session log (it does not start with a djsm-log header)"),
+    ("lines", b"hello\nworld\n", "is not a djsm session log (it does not start with a djsm-log header)"),
+    ("json", b'{"a": 1}\n', "is not a djsm session log (it does not start with a djsm-log header)"),
+    ("binary", bytes(range(128, 256)) * 3, "is not a djsm session log (not UTF-8 text)"),
+]
+
+
+@pytest.mark.parametrize(("name", "content", "message"), MALFORMED, ids=[m[0] for m in MALFORMED])
+def test_replay_and_report_give_one_error_for_a_file_that_is_not_a_log(
+    name: str, content: bytes, message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / f"{name}.jsonl"
+    path.write_bytes(content)
+    errors = []
+    for argv in (["replay", str(path), "--speed", "0"], ["report", str(path), "-o", str(tmp_path / "out")]):
+        assert cli.main(argv) == 2
+        got = capsys.readouterr()
+        assert got.out == ""  # no empty replay, no panel
+        errors.append(got.err.split(": error: ", 1)[1])
+    assert errors[0] == errors[1] == f"{path} {message}\n"

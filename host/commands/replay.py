@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ..dashboard import Dashboard, plain_line
+from ..log import check_log
 from ..replay import replay
 
 NAME = "replay"
@@ -18,6 +19,7 @@ def register(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    check_log(args.log)  # not a log: the error report gives, before any panel is drawn
     with Dashboard(keep=True) as dashboard:
         state = replay(args.log, dashboard, args.speed)
     if dashboard.plain:
