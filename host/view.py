@@ -9,6 +9,7 @@ dummy video driver.  Like the dashboard it is only a view and redraws at most
 from __future__ import annotations
 
 import os
+import sys
 import time
 from types import TracebackType
 from typing import Any
@@ -37,6 +38,48 @@ def _pygame() -> Any:
     return pygame
 
 
+#: SDL's drivers that draw into memory: what it falls back to when no display answers.
+_HEADLESS_DRIVERS = ("offscreen", "dummy")
+
+
+def _no_display(why: str) -> UsageError:
+    return UsageError(f"no display is available for the live view ({why}); run it in a desktop session, "
+                      "or set SDL_VIDEODRIVER=dummy to draw into memory")
+
+
+def check_display() -> None:
+    """UsageError when no window can be shown: pygame missing, or no display to show it on.
+
+    SDL does not fail without a display: it prints a line and draws into memory, so a
+    view would run to its end with nothing on screen."""
+    pg = _pygame()
+    if os.environ.get("SDL_VIDEODRIVER"):
+        return  # a driver chosen on purpose, e.g. "dummy" in tests
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise _no_display("neither DISPLAY nor WAYLAND_DISPLAY is set")
+    driver = _probe_driver(pg)
+    if driver in _HEADLESS_DRIVERS:
+        raise _no_display(f"SDL reached none and fell back to its {driver!r} driver")
+
+
+def _probe_driver(pg: Any) -> str:
+    """The video driver SDL settles on, without the lines it prints on the way."""
+    saved = os.dup(2)
+    try:
+        # SDL writes its failed attempts (e.g. "XDG_RUNTIME_DIR is invalid") straight to
+        # fd 2; the error raised instead says it once, in this program's words.
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 2)
+            try:
+                pg.display.init()
+                return str(pg.display.get_driver())
+            finally:
+                os.dup2(saved, 2)
+    finally:
+        os.close(saved)
+        pg.display.quit()
+
+
 def _space(world: LineWorld) -> Any:
     # sim exposes no public handle on its pymunk space (it makes a fresh one at every
     # teleport), so the view looks it up at each frame.
@@ -47,6 +90,7 @@ class WorldView:
     """A window showing one world; :meth:`on_tick` is an ``on_tick`` callback."""
 
     def __init__(self, track: Track, title: str = "djsm", size_px: int = WINDOW_PX) -> None:
+        check_display()
         self.pygame = _pygame()
         import pymunk
         import pymunk.pygame_util

@@ -151,3 +151,23 @@ def test_world_view_draws_headless(monkeypatch: pytest.MonkeyPatch) -> None:
         hx, hy = view._px(*world.pose[:2])
         colours = {tuple(view.surface.get_at((hx + dx, hy + dy)))[:3] for dx in (-2, 0, 2) for dy in (-2, 0, 2)}
         assert colours - {(245, 245, 240)}, "the robot's body is drawn where the world has it"
+
+
+@pytest.mark.parametrize("display", [None, ":987"], ids=["unset", "unreachable"])
+@pytest.mark.parametrize("argv", [["view", "--seconds", "2"], ["run", "--view", "--quiet"]], ids=["view", "run"])
+def test_no_display_is_an_error_not_an_empty_run(display: str | None, argv: list[str], tmp_path: Path,
+                                                 monkeypatch: pytest.MonkeyPatch,
+                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    pytest.importorskip("pygame")
+    from host import cli
+
+    monkeypatch.chdir(tmp_path)
+    for name in ("SDL_VIDEODRIVER", "WAYLAND_DISPLAY", "DISPLAY"):
+        monkeypatch.delenv(name, raising=False)
+    if display:
+        monkeypatch.setenv("DISPLAY", display)  # set, but no X server answers there
+    assert cli.main([*argv, "--track", str(Path(__file__).parent / "data" / "ring.json")]) == 2
+    got = capsys.readouterr()
+    assert got.err.startswith(f"djsm {argv[0]}: error: no display is available for the live view (")
+    assert got.err.rstrip("\n").endswith("set SDL_VIDEODRIVER=dummy to draw into memory")
+    assert "laps" not in got.out and "training" not in got.out  # nothing was driven

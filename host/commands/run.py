@@ -100,6 +100,10 @@ def settings_lines(changes: Sequence[tuple[str, str, str]]) -> list[str]:
 
 
 def main(args: argparse.Namespace) -> int:
+    if args.view:
+        from ..view import check_display  # pygame is optional: load it only when asked
+
+        check_display()
     spec = spec_from(args, args.seed)
     spec.check()  # a bad target or track is reported before anything starts
     if args.flash and args.port:

@@ -26,10 +26,12 @@ def register(p: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     if args.speed < 0 or args.seconds <= 0:
         raise UsageError("--seconds must be above 0 and --speed 0 or more")
+    from ..view import WorldView, check_display  # pygame is optional: load it only here
+
+    check_display()
     spec = RunSpec(track=args.track, seed=args.seed)
     track = spec.load_track()
     pwm = move_pwm(spec.firmware_config())
-    from ..view import WorldView  # pygame is optional: load it only here
 
     world = LineWorld(track)
     teacher = EdgeFollower()
