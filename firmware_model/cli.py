@@ -30,6 +30,16 @@ def build_parser(prog: str = "python -m firmware_model") -> argparse.ArgumentPar
     return p
 
 
+def _open_error(exc: BaseException) -> str:
+    """Why pyserial could not open the port, once (its text repeats the OS error's)."""
+    for cause in (exc.__cause__, exc.__context__):
+        if isinstance(cause, OSError) and cause.strerror and not isinstance(cause, serial.SerialException):
+            return cause.strerror
+        if cause is not None and len(cause.args) == 2 and isinstance(cause.args[1], str):
+            return f"not a serial device ({cause.args[1]})"  # termios.error: a file that is no tty
+    return str(exc)
+
+
 def _capacity_in(path: str) -> tuple[int, ...]:
     """The table capacities of the config in the flash file at ``path``, which stays as it is.
 
@@ -65,7 +75,7 @@ def main(argv: Sequence[str] | None = None, prog: str = "python -m firmware_mode
     try:
         port = serial.serial_for_url(args.port, baudrate=args.baud, timeout=0.05)
     except (serial.SerialException, ValueError) as exc:
-        print(f"error: cannot open port {args.port}: {exc}", file=sys.stderr)
+        print(f"error: cannot open port {args.port}: {_open_error(exc)}", file=sys.stderr)
         return 2
     stop = []
     for sig in (signal.SIGINT, signal.SIGTERM):

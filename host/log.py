@@ -43,7 +43,7 @@ from sim import Observation
 
 from .errors import LogError
 from .link import Link
-from .outputs import Out, OutputPath
+from .outputs import Out, OutputPath, check_output
 from .session import Session
 
 LOG_FORMAT = "djsm-log"
@@ -150,18 +150,48 @@ class JsonlWriter:
 
     No background thread: during a session records come at least every reply timeout
     (a tick, a retry, a telemetry frame), so the check at each write is enough.
+
+    With ``hold`` the file is not created until :meth:`open`: lines are kept in memory
+    until then, and :meth:`discard` drops them, so a session that never reached its
+    robot leaves no file behind (and an existing file of that name as it was).
     """
 
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, hold: bool = False, unique: bool = False) -> None:
         self.path = path
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            self._fh: IO[str] | None = open(path, "w", encoding="utf-8", buffering=1 << 16)
-        except OSError as exc:
-            raise LogError(f"cannot write the log {path}: {exc.strerror or exc}") from exc
+        #: Never open over an existing file: take the next free name (``-2``, ``-3``, ...).
+        self.unique = unique
+        self._fh: IO[str] | None = None
+        self._held: list[str] | None = [] if hold else None
         self._encode = json.JSONEncoder(separators=(",", ":"), check_circular=False).encode
         self._last_flush = time.perf_counter()
+        if not hold:
+            self.open()
+
+    @property
+    def holding(self) -> bool:
+        """True while the lines are kept in memory, the file not yet created."""
+        return self._held is not None
+
+    def open(self) -> None:
+        """Create the file (and missing folders) and write the lines held so far."""
+        if self._fh is not None:
+            return
+        held, self._held = self._held or [], None
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            if self.unique:
+                self._fh = _open_new(self)
+            else:
+                self._fh = open(self.path, "w", encoding="utf-8", buffering=1 << 16)
+        except OSError as exc:
+            raise LogError(f"cannot write the log {self.path}: {exc.strerror or exc}") from exc
+        for line in held:
+            self._fh.write(line + "\n")
         atexit.register(self.close)
+
+    def discard(self) -> None:
+        """Forget the lines held: the file is never created."""
+        self._held = None
 
     def write(self, record: Record, now: float) -> bool:
         """Append one record; True when this write flushed the file."""
@@ -171,7 +201,10 @@ class JsonlWriter:
         """Append one record already encoded as a line of JSON (without its newline)."""
         fh = self._fh
         if fh is None:
-            raise LogError(f"the log {self.path} is already closed")
+            if self._held is None:
+                raise LogError(f"the log {self.path} is already closed")
+            self._held.append(line)
+            return False
         fh.write(line + "\n")
         if now - self._last_flush >= FLUSH_S:
             fh.flush()
@@ -180,30 +213,48 @@ class JsonlWriter:
         return False
 
     def close(self) -> None:
+        if self._held is not None:
+            self.open()  # a held log whose session ended normally is written whole
         if self._fh is not None:
             self._fh.close()
             self._fh = None
             atexit.unregister(self.close)
 
 
+def _open_new(writer: JsonlWriter) -> IO[str]:
+    """Create ``writer.path``, or the first free ``NAME-n.SUFFIXES`` beside it.
+
+    Held logs choose their default name long before they create the file, so two
+    sessions started in the same second are told apart here, atomically."""
+    base = writer.path
+    stem, dot, suffixes = base.name.partition(".")
+    n = 1
+    while True:
+        try:
+            return open(writer.path, "x", encoding="utf-8", buffering=1 << 16)
+        except FileExistsError:
+            n += 1
+            writer.path = base.with_name(f"{stem}-{n}{dot}{suffixes}")
+
+
 class SessionLog:
     """The log of one session: frames from the link's taps, events, poses from ``on_tick``.
 
     Subscribers (:meth:`subscribe`) see every record as it is written; the live
-    dashboard is one.
+    dashboard is one.  With ``hold`` the file is created when a link is attached (or
+    at a normal close); a session that ends in an error before that writes no file.
     """
 
     def __init__(self, path: str | Path, command: str, argv: list[str] | None = None,
                  mcap_path: str | Path | None = None, pose_every: int = POSE_EVERY,
-                 announce: TextIO | None = None) -> None:
-        self.path = Path(path)
+                 announce: TextIO | None = None, hold: bool = False, unique: bool = False) -> None:
         self.command = command
         self.mcap_path = Path(mcap_path) if mcap_path else None
         self.pose_every = max(1, pose_every)
         self.announce = announce
         self.subscribers: list[Subscriber] = []
         self.link: Link | None = None
-        self._writer = JsonlWriter(self.path)
+        self._writer = JsonlWriter(Path(path), hold, unique)
         self._t0 = time.perf_counter()
         self._config_crc: int | None = None
         self._phase = ""
@@ -224,6 +275,11 @@ class SessionLog:
         }
         self._preamble: list[Record] = [header]
         self._emit(header, self._t0)
+
+    @property
+    def path(self) -> Path:
+        """The log file (a held log with a default name may still move to ``-2``...)."""
+        return self._writer.path
 
     # --- writing ------------------------------------------------------------------------
 
@@ -268,6 +324,7 @@ class SessionLog:
 
     def attach(self, link: Link) -> None:
         """Record every frame of ``link`` from now on (call before its first frame)."""
+        self._writer.open()  # the robot is reached: from here on the session is worth a file
         self.link = link
         link.taps.append(self._tap)
 
@@ -373,6 +430,11 @@ class SessionLog:
         if self._closed:
             return
         self._closed = True
+        if error is not None and self.link is None and self._writer.holding:
+            # It ended before reaching a robot (a port that would not open): nothing of a
+            # session to keep, and the error is the command's to print.
+            self._writer.discard()
+            return
         now = time.perf_counter()
         if error is not None:
             self._emit({"rec": "event", "t": round(now - self._t0, 6), "event": "error",
@@ -416,8 +478,12 @@ def add_log_options(parser: argparse.ArgumentParser) -> None:
 def open_session_log(args: argparse.Namespace, command: str) -> SessionLog:
     """The session log a command's ``--log``/``--mcap`` ask for; its path is printed on
     stderr at close."""
-    path = Path(args.log) if getattr(args, "log", None) else default_log_path(command)
-    return SessionLog(path, command, mcap_path=getattr(args, "mcap", None), announce=sys.stderr)
+    given = getattr(args, "log", None)
+    path = Path(given) if given else default_log_path(command)
+    check_output(path, "--log" if given else "the log", Out.FILE_IN_NEW_DIRS)
+    # Held until the robot is reached: a port that does not open leaves no log file.
+    return SessionLog(path, command, mcap_path=getattr(args, "mcap", None), announce=sys.stderr, hold=True,
+                      unique=not given)
 
 
 # --- reading ---------------------------------------------------------------------------------

@@ -130,3 +130,31 @@ def test_a_training_cap_that_is_not_positive_is_refused(command: str, argv: list
     got = capsys.readouterr()
     assert got.err.startswith(f"djsm {command}: error: {message}") and got.err.count("\n") == 1
     assert got.out == "" and not out.exists()
+
+
+@pytest.mark.parametrize("argv", [["run", "--quiet"], ["kb", "dump"], ["evaluate", "--quiet"], ["config", "show"],
+                                  ["flash", str(Path(__file__).parent.parent / "examples" / "robot.toml")]],
+                         ids=lambda a: a[0])
+def test_a_port_that_does_not_open_is_one_message_and_leaves_no_log(argv: list[str], tmp_path: Path,
+                                                                    monkeypatch: pytest.MonkeyPatch,
+                                                                    capsys: pytest.CaptureFixture[str]) -> None:
+    monkeypatch.chdir(tmp_path)
+    kept = tmp_path / "kept.jsonl"
+    kept.write_text("an earlier log\n")
+    for extra in ([], ["--log", str(kept)]):
+        assert cli.main([*argv, "--port", str(tmp_path / "nonexistent"), *extra]) == 2
+        err = capsys.readouterr().err
+        assert err.splitlines()[-1] == (
+            f"djsm {argv[0]}: error: cannot open serial port {tmp_path / 'nonexistent'}: No such file or directory; "
+            "give a serial device (e.g. /dev/ttyUSB0) or a pyserial URL (loop://, socket://HOST:PORT)")
+        assert "log:" not in err  # no log to point to
+    assert not (tmp_path / "logs").exists()  # no log file for a failed open
+    assert kept.read_text() == "an earlier log\n"  # and one named by --log is not truncated
+
+
+def test_the_firmware_says_once_why_its_port_does_not_open(tmp_path: Path) -> None:
+    p = subprocess.run([sys.executable, "-m", "firmware_model", "--port", str(tmp_path / "nope"),
+                        "--flash", str(tmp_path / "f.flash")], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2
+    assert p.stderr == f"error: cannot open port {tmp_path / 'nope'}: No such file or directory\n"
+    assert not (tmp_path / "f.flash").exists()

@@ -7,6 +7,20 @@ import serial
 from ..errors import LinkError
 
 
+def open_error(exc: BaseException) -> str:
+    """Why pyserial could not open a port, once.
+
+    pyserial wraps the OS error in a SerialException whose text repeats the port and
+    the OS error's own text; the OS error's reason alone says it."""
+    for cause in (exc.__cause__, exc.__context__):
+        if isinstance(cause, OSError) and cause.strerror and not isinstance(cause, serial.SerialException):
+            return cause.strerror
+        # termios.error (a file that is no tty): (errno, text), not an OSError.
+        if cause is not None and len(cause.args) == 2 and isinstance(cause.args[1], str):
+            return f"not a serial device ({cause.args[1]})"
+    return str(exc)
+
+
 class SerialPort:
     """A pyserial ``Serial`` with :meth:`read_available`."""
 
@@ -14,7 +28,8 @@ class SerialPort:
         try:
             self.serial = serial.serial_for_url(url, baudrate=baudrate, timeout=timeout)
         except (serial.SerialException, ValueError) as exc:
-            raise LinkError(f"cannot open serial port {url!r}: {exc}") from exc
+            raise LinkError(f"cannot open serial port {url}: {open_error(exc)}; give a serial device "
+                            "(e.g. /dev/ttyUSB0) or a pyserial URL (loop://, socket://HOST:PORT)") from exc
         self.url = url
 
     @property
