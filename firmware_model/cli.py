@@ -77,19 +77,39 @@ def main(argv: Sequence[str] | None = None, prog: str = "python -m firmware_mode
     except (serial.SerialException, ValueError) as exc:
         print(f"error: cannot open port {args.port}: {_open_error(exc)}", file=sys.stderr)
         return 2
-    stop = []
+    stop: list[int] = []
     for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.append(True))
+        signal.signal(sig, lambda signum, _frame: stop.append(signum))
+    size_before = os.path.getsize(args.flash) if os.path.isfile(args.flash) else None
     try:
         board = Board(SerialLine(port), args.flash)
+        _say(f"serving port {args.port} with flash file {args.flash}{_flash_change(size_before)}; "
+             "stop with Ctrl-C")
         board.run(lambda: bool(stop))
     except FirmwareError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except serial.SerialException as exc:
         # The other end went away (pty closed): a board without a host just stops.
-        print(f"firmware: port closed ({exc})", file=sys.stderr)
+        _say(f"port closed ({exc})")
         return 0
     finally:
         port.close()
+    why = f"by {signal.Signals(stop[0]).name}" if stop else "(the host went away)"
+    _say(f"stopped {why}; flash file {args.flash} kept")
     return 0
+
+
+def _say(text: str) -> None:
+    # stderr: stdout stays free for what a script might read (the memory map).
+    print(f"firmware: {text}", file=sys.stderr, flush=True)
+
+
+def _flash_change(size_before: int | None) -> str:
+    """What boot did to the flash file, for the line that says it is served."""
+    if size_before is None:
+        return f" (created: {mm.EEPROM_TOTAL} bytes, the factory config)"
+    if size_before != mm.EEPROM_TOTAL:
+        return (f" (it was {size_before} bytes, not {mm.EEPROM_TOTAL}: formatted to {mm.EEPROM_TOTAL}, "
+                "the readable regions kept)")
+    return ""

@@ -23,6 +23,7 @@ from rich.text import Text
 from protocol import Action, Source
 from protocol.limits import BITS_PER_BYTE_8N1, DEFAULT_BAUD
 from protocol.words import ACTION_HEADER, SENSOR_HEADER
+from sim.evaluation import EVALUATION_STARTS
 
 from .log import Record
 
@@ -250,8 +251,15 @@ def _kb_text(pos: list[str], neg: list[str]) -> Text:
     return text
 
 
-def render(s: DashboardState) -> RenderableType:
-    """The dashboard panel for state ``s``."""
+def _where(s: DashboardState) -> str:
+    """The phase, and for an evaluation which start of how many (e.g. ``evaluation start 2/4``)."""
+    if s.phase == "evaluation":
+        return f"evaluation start {s.start + 1}/{EVALUATION_STARTS}"
+    return s.phase
+
+
+def render(s: DashboardState, replay: bool = False) -> RenderableType:
+    """The dashboard panel for state ``s`` (``replay``: shown from a log by ``djsm replay``)."""
     left = Table.grid(padding=(0, 2))
     left.add_column(style="bold", no_wrap=True)
     left.add_column()
@@ -281,10 +289,9 @@ def render(s: DashboardState) -> RenderableType:
     body.add_column()
     body.add_column()
     body.add_row(left, right)
-    where = s.phase or "starting"
-    if s.phase == "evaluation":
-        where += f", start {s.start + 1}"
-    title = f"djsm {s.command or 'session'} · {where}"
+    where = _where(s).replace(" start", ", start") if s.phase else "starting"
+    session = s.command or "session"
+    title = f"djsm replay of a {session} log · {where}" if replay else f"djsm {session} · {where}"
     if s.result is not None:
         title += f" · result {s.result.get('result', '?')}"
     return Panel(body, title=title, title_align="left", expand=False)
@@ -292,7 +299,7 @@ def render(s: DashboardState) -> RenderableType:
 
 def plain_line(s: DashboardState) -> str:
     """One progress line for output that is not a terminal."""
-    return (f"{s.phase:<10} t={s.robot_ms / 1000:7.1f}s laps={s.laps:+6.2f} "
+    return (f"{_where(s):<10} t={s.robot_ms / 1000:7.1f}s laps={s.laps:+6.2f} "
             f"examples +{s.examples_pos}/-{s.examples_neg} hypotheses +{s.hypotheses_pos}/-{s.hypotheses_neg} "
             f"homes {s.homes}")
 
@@ -303,15 +310,16 @@ class Dashboard:
     On a terminal: a rich panel redrawn at most every :data:`REDRAW_S` of wall time
     (``keep=True`` leaves the last one on screen).  Elsewhere, or with ``plain``: one
     :func:`plain_line` every :data:`PLAIN_EVERY_SIM_S` of robot time of each phase
-    and evaluation start.
+    and evaluation start.  ``replay`` titles the panel as a replay of a log.
     """
 
     def __init__(self, stream: TextIO | None = None, plain: bool | None = None,
-                 console: Console | None = None, keep: bool = False) -> None:
+                 console: Console | None = None, keep: bool = False, replay: bool = False) -> None:
         self.stream = stream or sys.stdout
         self.console = console or Console(file=self.stream)
         self.plain = (not self.console.is_terminal) if plain is None else plain
         self.keep = keep
+        self.replay = replay
         self.state = DashboardState()
         self._live: Live | None = None
         self._last_draw = 0.0
@@ -320,14 +328,14 @@ class Dashboard:
 
     def __enter__(self) -> Dashboard:
         if not self.plain:
-            self._live = Live(render(self.state), console=self.console, auto_refresh=False,
+            self._live = Live(render(self.state, self.replay), console=self.console, auto_refresh=False,
                               transient=not self.keep)
             self._live.__enter__()
         return self
 
     def __exit__(self, *exc: object) -> None:
         if self._live is not None:
-            self._live.update(render(self.state), refresh=True)
+            self._live.update(render(self.state, self.replay), refresh=True)
             self._live.__exit__(None, None, None)
             self._live = None
 
@@ -347,4 +355,4 @@ class Dashboard:
         now = time.monotonic()
         if self._live is not None and now - self._last_draw >= REDRAW_S:
             self._last_draw = now
-            self._live.update(render(state), refresh=True)
+            self._live.update(render(state, self.replay), refresh=True)

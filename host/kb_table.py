@@ -29,7 +29,12 @@ def summary_line(result: dict[str, Any]) -> str:
     """Training and evaluation of a ``djsm run`` result in one line (no wall time: the
     rest is a function of the run's spec)."""
     t, e = result["training"], result["evaluation"]
-    return (f"training: {t['sim_seconds']:.1f} s simulated, {t['laps']:.2f} laps, "
+    line = (f"training: {t['sim_seconds']:.1f} s simulated, {t['laps']:.2f} laps, "
             f"{t['examples_pos']} (+) / {t['examples_neg']} (-) examples, {t['homes']} homes"
             f"{'' if t['complete'] else ' (stopped by the training budget, learning not complete)'}; "
             f"evaluation: {e['starts_passed']}/{len(e['starts'])} starts passed")
+    match = result.get("teacher_match")
+    if match:  # teacher mode: how close the rules came to the moves they were taught
+        line += (f"; teacher match: a rule decides {match['by_rule']} of the {match['states']} line states, "
+                 f"{match['same']} of them with the teacher's move")
+    return line

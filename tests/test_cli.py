@@ -158,3 +158,36 @@ def test_the_firmware_says_once_why_its_port_does_not_open(tmp_path: Path) -> No
     assert p.returncode == 2
     assert p.stderr == f"error: cannot open port {tmp_path / 'nope'}: No such file or directory\n"
     assert not (tmp_path / "f.flash").exists()
+
+
+def test_djsm_firmware_says_what_it_serves_and_when_it_stops(tmp_path: Path) -> None:
+    import signal
+
+    flash = tmp_path / "robot.flash"
+    proc = subprocess.Popen([*DJSM, "firmware", "--port", "loop://", "--flash", str(flash)],
+                            stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stderr is not None
+        import select
+
+        assert select.select([proc.stderr], [], [], 30)[0], "the firmware said nothing when it started"
+        first = proc.stderr.readline()  # printed once the firmware has booted
+        proc.send_signal(signal.SIGINT)
+        out, rest = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert first == (f"firmware: serving port loop:// with flash file {flash} (created: 1024 bytes, the factory "
+                     "config); stop with Ctrl-C\n")
+    assert rest == f"firmware: stopped by SIGINT; flash file {flash} kept\n"
+    assert proc.returncode == 0 and out == ""
+
+
+def test_a_teacher_mode_run_prints_its_teacher_match(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "run.json"
+    assert cli.main(["run", "--mode", "teacher", "--track", RING, "--max-train-s", "10", "--inprocess", "--quiet",
+                     "--json", str(out), "--log", str(tmp_path / "t.jsonl")]) == 0
+    match = json.loads(out.read_text())["teacher_match"]
+    assert (f"teacher match: a rule decides {match['by_rule']} of the {match['states']} line states, "
+            f"{match['same']} of them with the teacher's move") in " ".join(capsys.readouterr().out.split())

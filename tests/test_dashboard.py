@@ -130,6 +130,27 @@ def test_plain_lines_when_not_a_terminal() -> None:
     assert plain_line(dash.state) == lines[-1]
 
 
+def test_plain_lines_say_which_evaluation_start_of_how_many() -> None:
+    out = io.StringIO()
+    with Dashboard(stream=out) as dash:
+        for start in range(4):
+            dash.apply(_event("phase", phase="evaluation", start=start))
+            dash.apply({"rec": "pose", "t": 0.0, "phase": "evaluation", "start": start, "robot_ms": 0, "x": 0,
+                        "y": 0, "theta": 0, "laps": 0, "cross_m": 0, "home": False})
+    lines = out.getvalue().splitlines()
+    assert [line.split(" t=")[0] for line in lines] == [f"evaluation start {k}/4" for k in (1, 2, 3, 4)]
+
+
+def test_a_replay_is_titled_as_one() -> None:
+    console = Console(record=True, width=140, file=io.StringIO(), force_terminal=True, color_system=None)
+    with Dashboard(console=console, keep=True, replay=True) as dash:
+        for r in _records():
+            dash.apply(r)
+        dash.apply(_event("phase", phase="evaluation", start=1))
+    text = console.export_text()
+    assert "djsm replay of a run log · evaluation, start 2/4" in text and "djsm run ·" not in text
+
+
 def test_world_view_draws_headless(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
     monkeypatch.setenv("PYGAME_HIDE_SUPPORT_PROMPT", "1")

@@ -20,7 +20,7 @@ def register(p: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     check_log(args.log)  # not a log: the error report gives, before any panel is drawn
-    with Dashboard(keep=True) as dashboard:
+    with Dashboard(keep=True, replay=True) as dashboard:
         state = replay(args.log, dashboard, args.speed)
     if dashboard.plain:
         print(plain_line(state))
