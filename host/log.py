@@ -1,10 +1,11 @@
 """Session logs: every frame in both directions, every event and the robot's path, as JSON Lines.
 
 A command opens its log with :func:`open_session_log` (``--log FILE``, or a default
-file under ``./logs/``), hands the link to :meth:`SessionLog.attach` before the
-firmware's first frame, and closes it at the end, which prints where the log went.
-:func:`read_log` and :func:`iter_records` read a log back.  The record schema and the
-reader are documented in ``docs/logging.md``.
+gzip-compressed file under ``./logs/``, or none with ``--no-log``), hands the link to
+:meth:`SessionLog.attach` before the firmware's first frame, and closes it at the end,
+which prints where the log went.  :func:`read_log` and :func:`iter_records` read a
+log back, compressed (``.jsonl.gz``) or not.  The record schema and the reader are
+documented in ``docs/logging.md``.
 """
 
 from __future__ import annotations
@@ -13,7 +14,9 @@ import argparse
 import atexit
 import dataclasses
 import datetime as dt
+import gzip
 import json
+import zlib
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -41,7 +44,7 @@ from protocol import (
 from protocol.words import format_word
 from sim import Observation
 
-from .errors import LogError
+from .errors import LogError, UsageError
 from .link import Link
 from .outputs import Out, OutputPath, check_output
 from .session import Session
@@ -51,6 +54,10 @@ LOG_VERSION = 1
 #: A crash loses at most the records of this much wall time.
 FLUSH_S = 1.0
 DEFAULT_LOG_DIR = Path("logs")
+#: A default run's 9 MB of JSON Lines take about 1 MB at this level, for 0.15 s of CPU
+#: (level 1: 1.4 MB, 0.05 s; level 9 saves little more and costs twice the time).
+GZIP_LEVEL = 6
+_GZIP_MAGIC = b"\x1f\x8b"
 #: A pose record every this many control ticks (and at every HOME and start).
 POSE_EVERY = 5
 
@@ -134,14 +141,23 @@ def wire_size(frame: Frame) -> int:
 
 
 def default_log_path(command: str, directory: Path = DEFAULT_LOG_DIR, now: dt.datetime | None = None) -> Path:
-    """``logs/djsm-<command>-<UTC timestamp>.jsonl``, with ``-2``, ``-3``... if taken."""
+    """``logs/djsm-<command>-<UTC timestamp>.jsonl.gz``, with ``-2``, ``-3``... if taken."""
     stamp = (now or dt.datetime.now(dt.UTC)).strftime("%Y%m%dT%H%M%SZ")
-    path = directory / f"djsm-{command}-{stamp}.jsonl"
+    path = directory / f"djsm-{command}-{stamp}.jsonl.gz"
     n = 2
     while path.exists():
-        path = directory / f"djsm-{command}-{stamp}-{n}.jsonl"
+        path = directory / f"djsm-{command}-{stamp}-{n}.jsonl.gz"
         n += 1
     return path
+
+
+def _open_text(path: Path, mode: str) -> IO[str]:
+    """``path`` opened to write text (``mode`` "w" or "x"), gzip-compressed when it ends in ``.gz``."""
+    if path.suffix == ".gz":
+        # Each flush of the writer is a zlib sync flush: what was flushed can be read
+        # back even if the process dies before the gzip trailer is written.
+        return gzip.open(path, mode + "t", encoding="utf-8", compresslevel=GZIP_LEVEL)
+    return open(path, mode, encoding="utf-8", buffering=1 << 16)
 
 
 class JsonlWriter:
@@ -179,10 +195,7 @@ class JsonlWriter:
         held, self._held = self._held or [], None
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            if self.unique:
-                self._fh = _open_new(self)
-            else:
-                self._fh = open(self.path, "w", encoding="utf-8", buffering=1 << 16)
+            self._fh = _open_new(self) if self.unique else _open_text(self.path, "w")
         except OSError as exc:
             raise LogError(f"cannot write the log {self.path}: {exc.strerror or exc}") from exc
         for line in held:
@@ -221,6 +234,23 @@ class JsonlWriter:
             atexit.unregister(self.close)
 
 
+class _NoFile(JsonlWriter):
+    """The writer of a session logged to no file (``--no-log``): its records still go to
+    the subscribers (the dashboard is driven by them), nowhere else."""
+
+    def __init__(self) -> None:
+        super().__init__(Path(), hold=True)
+
+    def open(self) -> None:
+        pass
+
+    def write_line(self, line: str, now: float) -> bool:
+        return False
+
+    def close(self) -> None:
+        pass
+
+
 def _open_new(writer: JsonlWriter) -> IO[str]:
     """Create ``writer.path``, or the first free ``NAME-n.SUFFIXES`` beside it.
 
@@ -231,7 +261,7 @@ def _open_new(writer: JsonlWriter) -> IO[str]:
     n = 1
     while True:
         try:
-            return open(writer.path, "x", encoding="utf-8", buffering=1 << 16)
+            return _open_text(writer.path, "x")
         except FileExistsError:
             n += 1
             writer.path = base.with_name(f"{stem}-{n}{dot}{suffixes}")
@@ -243,9 +273,10 @@ class SessionLog:
     Subscribers (:meth:`subscribe`) see every record as it is written; the live
     dashboard is one.  With ``hold`` the file is created when a link is attached (or
     at a normal close); a session that ends in an error before that writes no file.
+    With ``path`` None there is no file at all, only the subscribers.
     """
 
-    def __init__(self, path: str | Path, command: str, argv: list[str] | None = None,
+    def __init__(self, path: str | Path | None, command: str, argv: list[str] | None = None,
                  mcap_path: str | Path | None = None, pose_every: int = POSE_EVERY,
                  announce: TextIO | None = None, hold: bool = False, unique: bool = False) -> None:
         self.command = command
@@ -254,7 +285,7 @@ class SessionLog:
         self.announce = announce
         self.subscribers: list[Subscriber] = []
         self.link: Link | None = None
-        self._writer = JsonlWriter(Path(path), hold, unique)
+        self._writer = _NoFile() if path is None else JsonlWriter(Path(path), hold, unique)
         self._t0 = time.perf_counter()
         self._config_crc: int | None = None
         self._phase = ""
@@ -277,9 +308,10 @@ class SessionLog:
         self._emit(header, self._t0)
 
     @property
-    def path(self) -> Path:
-        """The log file (a held log with a default name may still move to ``-2``...)."""
-        return self._writer.path
+    def path(self) -> Path | None:
+        """The log file (a held log with a default name may still move to ``-2``...);
+        None for a session logged to no file."""
+        return None if isinstance(self._writer, _NoFile) else self._writer.path
 
     # --- writing ------------------------------------------------------------------------
 
@@ -329,6 +361,8 @@ class SessionLog:
         link.taps.append(self._tap)
 
     def _tap(self, direction: str, frame: Frame, msg: Message | None) -> None:
+        if not self.subscribers and isinstance(self._writer, _NoFile):
+            return  # --no-log and no dashboard: nobody would see the record
         now = time.perf_counter()
         t = round(now - self._t0, 6)
         if msg is None:
@@ -395,6 +429,8 @@ class SessionLog:
 
     def on_tick(self, phase: str, session: Session, obs: Observation, drive: Drive) -> None:
         """``run_experiment``'s ``on_tick``: phase changes and the robot's pose."""
+        if not self.subscribers and isinstance(self._writer, _NoFile):
+            return
         robot_ms = obs.t_ms
         if phase != self._phase or robot_ms < self._last_robot_ms:
             # A new phase, or a new evaluation start (the world's clock was reset).
@@ -442,6 +478,8 @@ class SessionLog:
         if self.link is not None:
             self._emit(self._link_record(now), now)
         self._writer.close()
+        if self.path is None:
+            return
         if self.mcap_path is not None:
             from .mcap_export import export_mcap  # only sessions that ask for MCAP load it
 
@@ -468,17 +506,23 @@ def _enum_name(enum: Any, value: int) -> str:
 
 
 def add_log_options(parser: argparse.ArgumentParser) -> None:
-    """``--log FILE`` and ``--mcap FILE`` on a command that runs a session."""
+    """``--log FILE``, ``--no-log`` and ``--mcap FILE`` on a command that runs a session."""
     parser.add_argument("--log", metavar="FILE", action=OutputPath, kind=Out.FILE_IN_NEW_DIRS,
-                        help=f"write the session log (JSON Lines) to FILE (default {DEFAULT_LOG_DIR}/djsm-<command>-"
-                             "<UTC time>.jsonl)")
+                        help="write the session log (JSON Lines; gzip-compressed when FILE ends in .gz) to FILE "
+                             f"(default {DEFAULT_LOG_DIR}/djsm-<command>-<UTC time>.jsonl.gz)")
+    parser.add_argument("--no-log", action="store_true", help="write no session log")
     parser.add_argument("--mcap", metavar="FILE", action=OutputPath, help="also export the log as MCAP to FILE")
 
 
 def open_session_log(args: argparse.Namespace, command: str) -> SessionLog:
-    """The session log a command's ``--log``/``--mcap`` ask for; its path is printed on
-    stderr at close."""
+    """The session log a command's ``--log``/``--no-log``/``--mcap`` ask for; its path is
+    printed on stderr at close."""
     given = getattr(args, "log", None)
+    if getattr(args, "no_log", False):
+        if given or getattr(args, "mcap", None):
+            raise UsageError(f"--no-log cannot go with {'--log' if given else '--mcap'}: the MCAP export is made "
+                             "from the log; give one or the other")
+        return SessionLog(None, command)
     path = Path(given) if given else default_log_path(command)
     check_output(path, "--log" if given else "the log", Out.FILE_IN_NEW_DIRS)
     # Held until the robot is reached: a port that does not open leaves no log file.
@@ -499,7 +543,10 @@ def iter_records(path: str | Path) -> Iterator[Record]:
     path = Path(path)
     not_a_log = f"{path} is not a djsm session log (it does not start with a {LOG_FORMAT} header)"
     try:
-        fh = open(path, encoding="utf-8")
+        with open(path, "rb") as probe:
+            compressed = probe.read(2) == _GZIP_MAGIC
+        # By content, not by name: a log renamed either way still reads.
+        fh: IO[str] = gzip.open(path, "rt", encoding="utf-8") if compressed else open(path, encoding="utf-8")
     except OSError as exc:
         raise LogError(f"cannot read the log {path}: {exc.strerror or exc}") from exc
     with fh:
@@ -523,6 +570,13 @@ def iter_records(path: str | Path) -> Iterator[Record]:
                 yield record
         except UnicodeDecodeError as exc:
             raise LogError(f"{path} is not a djsm session log (not UTF-8 text)") from exc
+        except EOFError:
+            # A compressed log without its trailer: the session died; what was flushed is read.
+            if number == 0:
+                raise LogError(f"{path} is empty: not a djsm session log") from None
+            return
+        except (gzip.BadGzipFile, zlib.error) as exc:
+            raise LogError(f"{path} is a damaged gzip file after {number} records: {exc}") from exc
         if number == 0:
             raise LogError(f"{path} is empty: not a djsm session log")
 
@@ -538,7 +592,7 @@ def check_log(path: str | Path) -> None:
     """LogError unless ``path`` starts as a djsm session log (reads its first record only)."""
     records = iter_records(path)
     try:
-        next(records)
+        next(records, None)  # a file without records raises in the reader
     finally:
         records.close()
 

@@ -3,7 +3,9 @@
 Each worker runs the firmware in its own process memory through
 ``firmware_model.boot`` on an in-memory port (every byte still framed), so a sweep
 is as fast as the lockstep loop allows.  ``map_runs`` is the only place that knows
-about processes: the same list of specs could be mapped by any other engine.
+about processes: the same list of specs could be mapped by any other engine.  A run
+writes a session log only when asked (``log_dir``): a sweep of a hundred seeds would
+otherwise leave a hundred megabytes behind.
 """
 
 from __future__ import annotations
@@ -14,25 +16,43 @@ from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+from protocol.limits import DEFAULT_BAUD
+
 from .experiment import RunSpec, run_experiment
+from .log import SessionLog
 
 
-def run_one(spec: RunSpec) -> dict[str, Any]:
-    return run_experiment(spec, where="inprocess")
+def run_log_path(log_dir: str | Path, spec: RunSpec) -> Path:
+    """Where a sweep's run of ``spec`` logs in ``log_dir``: one file per seed."""
+    return Path(log_dir) / f"djsm-sweep-seed-{spec.seed}.jsonl.gz"
+
+
+def run_one(spec: RunSpec, log_dir: str | Path | None = None) -> dict[str, Any]:
+    if log_dir is None:
+        return run_experiment(spec, where="inprocess")
+    track = spec.load_track()
+    with SessionLog(run_log_path(log_dir, spec), "sweep") as log:
+        # The meta of a `djsm run` log, so that replay and report show it the same way.
+        log.meta(spec=dataclasses.asdict(spec), where="inprocess", track=track.to_dict(), baud=DEFAULT_BAUD,
+                 control_period_ms=spec.firmware_config().control_period_ms)
+        result = run_experiment(spec, where="inprocess", on_tick=log.on_tick, attach=log.attach)
+        log.event("result", result=result)
+    return result
 
 
 def map_runs(specs: Sequence[RunSpec], jobs: int,
-             on_done: Callable[[dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:
-    """Run every spec; results in the order of ``specs``."""
+             on_done: Callable[[dict[str, Any]], None] | None = None,
+             log_dir: str | Path | None = None) -> list[dict[str, Any]]:
+    """Run every spec; results in the order of ``specs``; with ``log_dir`` a log per run there."""
     results: list[dict[str, Any] | None] = [None] * len(specs)
     if jobs <= 1:
         for i, spec in enumerate(specs):
-            results[i] = run_one(spec)
+            results[i] = run_one(spec, log_dir)
             if on_done:
                 on_done(results[i])  # type: ignore[arg-type]
     else:
         with cf.ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = {pool.submit(run_one, spec): i for i, spec in enumerate(specs)}
+            futures = {pool.submit(run_one, spec, log_dir): i for i, spec in enumerate(specs)}
             for fut in cf.as_completed(futures):
                 results[futures[fut]] = fut.result()
                 if on_done:

@@ -211,7 +211,7 @@ def test_default_log_path_is_utc_stamped(tmp_path: Path) -> None:
     import datetime as dt
 
     when = dt.datetime(2024, 5, 6, 7, 8, 9, tzinfo=dt.UTC)
-    assert default_log_path("run", tmp_path, when) == tmp_path / "djsm-run-20240506T070809Z.jsonl"
+    assert default_log_path("run", tmp_path, when) == tmp_path / "djsm-run-20240506T070809Z.jsonl.gz"
 
 
 def test_an_error_that_ends_a_session_is_logged(tmp_path: Path) -> None:
@@ -277,3 +277,77 @@ def test_kb_config_and_evaluate_sessions_write_their_logs(tmp_path: Path, capsys
     cfg = _consistent(tmp_path / "cfg.jsonl", "config")
     assert cfg.frames("rx", "CFG_BYTES")
     _consistent(tmp_path / "run.jsonl", "run")
+
+
+def test_a_default_run_logs_under_2_mb_and_replay_and_report_read_it(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    from host import cli
+
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["run", "--quiet", "--json", "run.json"]) == 0  # `djsm run` as `make run` starts it
+    err = capsys.readouterr().err
+    (log,) = (tmp_path / "logs").iterdir()
+    assert log.name.endswith(".jsonl.gz") and f"log: logs/{log.name}" in err
+    assert log.stat().st_size < 2_000_000  # it was 8-10 MB of plain JSON Lines
+    # Not a record lost: the log still holds exactly the frames the link counted.
+    data = read_log(log)
+    result = json.loads((tmp_path / "run.json").read_text())
+    assert data.result == result
+    assert len(data.frames("tx")) == result["link"]["frames_tx"] == data.last_link["frames_tx"]  # type: ignore[index]
+    assert len([r for r in data.frames("rx") if not r.get("bad")]) == result["link"]["frames_rx"]
+    assert len(data.events("phase")) == 5 and len(data.poses()) > 1000
+    assert cli.main(["replay", str(log), "--speed", "0"]) == 0
+    out = capsys.readouterr().out
+    assert f"link: {result['link']['frames_tx']} tx / {result['link']['frames_rx']} rx frames" in out
+    assert cli.main(["report", str(log), "-o", "report"]) == 0
+    assert {"path.png", "learning.png", "timeline.png", "summary.md"} <= {p.name for p in (tmp_path / "report").iterdir()}
+
+
+def test_a_compressed_log_cut_short_reads_up_to_its_last_flush(tmp_path: Path) -> None:
+    path = tmp_path / "crash.jsonl.gz"
+    writer = JsonlWriter(path)
+    t = time.perf_counter()
+    writer.write({"rec": "header", "t": 0.0, "format": "djsm-log", "version": 1, "command": "test"}, t)
+    writer.write({"rec": "event", "t": 0.5, "event": "a"}, t)
+    assert writer.write({"rec": "event", "t": 1.0, "event": "b"}, t + FLUSH_S)  # flushed
+    writer.write({"rec": "event", "t": 1.5, "event": "c"}, t + FLUSH_S)  # still in the buffers
+    cut = tmp_path / "cut.jsonl.gz"
+    cut.write_bytes(path.read_bytes())  # what a SIGKILL now would leave: no gzip trailer
+    assert cut.read_bytes()[:2] == b"\x1f\x8b"  # a .gz name is written compressed
+    writer.close()
+    assert [r.get("event") for r in iter_records(cut)] == [None, "a", "b"]
+    assert [r.get("event") for r in iter_records(path)] == [None, "a", "b", "c"]
+    plain = tmp_path / "old.jsonl"  # a log of before compression still reads
+    plain.write_text("\n".join(json.dumps(r) for r in iter_records(path)) + "\n")
+    assert [r.get("event") for r in iter_records(plain)] == [None, "a", "b", "c"]
+
+
+def test_no_log_writes_none_and_still_drives_the_dashboard(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                          capsys: pytest.CaptureFixture[str]) -> None:
+    from host import cli
+
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["run", "--no-log", "--track", RING, "--max-train-s", "5", "--inprocess"]) == 0
+    got = capsys.readouterr()
+    assert "training   t=" in got.out and "evaluation start 4/4 t=" in got.out  # the plain progress lines
+    assert "log:" not in got.err and list(tmp_path.iterdir()) == []
+    assert cli.main(["run", "--no-log", "--mcap", "x.mcap", "--track", RING]) == 2
+    assert "--no-log cannot go with --mcap" in capsys.readouterr().err
+
+
+def test_a_sweep_writes_logs_only_when_asked(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                            capsys: pytest.CaptureFixture[str]) -> None:
+    from host import cli
+
+    monkeypatch.chdir(tmp_path)
+    sweep = ["sweep", "--target", "P2", "--seeds", "2", "--track", RING, "--max-train-s", "5", "--quiet"]
+    assert cli.main(sweep) == 0
+    assert list(tmp_path.iterdir()) == []  # no ./logs, no per-run files
+    assert cli.main([*sweep, "--json", "s.json", "--log-dir", "runs"]) == 0
+    runs = json.loads((tmp_path / "s.json").read_text())["runs"]
+    logs = sorted((tmp_path / "runs").iterdir())
+    assert [p.name for p in logs] == ["djsm-sweep-seed-1.jsonl.gz", "djsm-sweep-seed-2.jsonl.gz"]
+    for path, run in zip(logs, runs):
+        data = read_log(path)
+        assert data.result == run and data.meta["spec"]["seed"] == run["seed"]
+        assert len(data.frames("tx")) == run["link"]["frames_tx"]

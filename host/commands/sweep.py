@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 from typing import Any
 
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from ..sweep import map_runs, seed_specs, summarise, summary_figure
-from ..outputs import OutputPath
+from ..outputs import Out, OutputPath
 from .common import add_run_options, require_at_least_one, spec_from, write_json
 
 NAME = "sweep"
@@ -23,6 +24,9 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--figure", metavar="PNG", action=OutputPath, help="draw a summary figure of the runs into PNG")
+    p.add_argument("--log-dir", metavar="DIR", action=OutputPath, kind=Out.DIR,
+                   help="write a session log of each run into DIR (djsm-sweep-seed-N.jsonl.gz); "
+                        "without it a sweep writes no logs")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -30,9 +34,11 @@ def main(args: argparse.Namespace) -> int:
     base = spec_from(args, 1)
     base.check()
     specs = seed_specs(base, range(1, args.seeds + 1))
+    if args.log_dir:
+        Path(args.log_dir).mkdir(exist_ok=True)
     t0 = time.perf_counter()
     if args.quiet:
-        runs = map_runs(specs, args.jobs)
+        runs = map_runs(specs, args.jobs, log_dir=args.log_dir)
     else:
         columns = (TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TextColumn("good {task.fields[good]}"),
                    TimeElapsedColumn())
@@ -44,7 +50,7 @@ def main(args: argparse.Namespace) -> int:
                 good[0] += run["result"] == "good"
                 bar.update(task, advance=1, good=good[0])
 
-            runs = map_runs(specs, args.jobs, done)
+            runs = map_runs(specs, args.jobs, done, args.log_dir)
     wall = time.perf_counter() - t0
     summary = summarise(runs)
     out = {
