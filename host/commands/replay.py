@@ -13,7 +13,7 @@ HELP = "show a session log on the live dashboard"
 
 
 def register(p: argparse.ArgumentParser) -> None:
-    p.add_argument("log", metavar="LOG", help="a session log (JSON Lines) written by djsm")
+    p.add_argument("log", metavar="LOG", help="a session log written by djsm (JSON Lines, plain or .jsonl.gz)")
     p.add_argument("--speed", type=float, default=1.0,
                    help="seconds of the session per second of wall time; 0 = as fast as possible (default 1)")
 

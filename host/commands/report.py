@@ -11,7 +11,7 @@ HELP = "draw the figures of a session log (PNG) and a one-page summary"
 
 
 def register(p: argparse.ArgumentParser) -> None:
-    p.add_argument("log", metavar="LOG", help="a session log (JSON Lines) written by djsm")
+    p.add_argument("log", metavar="LOG", help="a session log written by djsm (JSON Lines, plain or .jsonl.gz)")
     p.add_argument("-o", "--out", metavar="DIR", required=True, action=OutputPath, kind=Out.DIR,
                    help="directory for the PNG files and summary.md (made when missing)")
 
