@@ -16,9 +16,9 @@ import dataclasses
 import datetime as dt
 import gzip
 import json
-import zlib
 import sys
 import time
+import zlib
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from types import TracebackType
@@ -192,12 +192,13 @@ class JsonlWriter:
         """Create the file (and missing folders) and write the lines held so far."""
         if self._fh is not None:
             return
-        held, self._held = self._held or [], None
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._fh = _open_new(self) if self.unique else _open_text(self.path, "w")
         except OSError as exc:
             raise LogError(f"cannot write the log {self.path}: {exc.strerror or exc}") from exc
+        # Only now: a log that could not be created is still held, and so discarded.
+        held, self._held = self._held or [], None
         for line in held:
             self._fh.write(line + "\n")
         atexit.register(self.close)
@@ -534,7 +535,7 @@ def open_session_log(args: argparse.Namespace, command: str) -> SessionLog:
 
 
 def iter_records(path: str | Path) -> Iterator[Record]:
-    """Every record of a log in order, header first.
+    """Every record of a log in order, header first; gzip-compressed or plain text.
 
     A last line cut short (the process died mid-write) is skipped; a broken line
     anywhere else is a LogError, and so is a file that does not start with a header
@@ -576,7 +577,7 @@ def iter_records(path: str | Path) -> Iterator[Record]:
                 raise LogError(f"{path} is empty: not a djsm session log") from None
             return
         except (gzip.BadGzipFile, zlib.error) as exc:
-            raise LogError(f"{path} is a damaged gzip file after {number} records: {exc}") from exc
+            raise LogError(f"{path} is a damaged gzip file after line {number}: {exc}") from exc
         if number == 0:
             raise LogError(f"{path} is empty: not a djsm session log")
 

@@ -76,7 +76,7 @@ def faults_line(result: dict[str, Any]) -> str:
 def flash_lines(path: str, size_before: int | None, result: dict[str, Any]) -> list[str]:
     """What a run did to its ``--flash`` file (``size_before``: None when it did not exist)."""
     fw = result["firmware"]
-    lines = []
+    lines: list[str] = []
     if size_before is None:
         lines.append(f"created ({fw['eeprom_total']} bytes)")
     elif size_before != fw["eeprom_total"]:
