@@ -130,6 +130,27 @@ def test_plain_lines_when_not_a_terminal() -> None:
     assert plain_line(dash.state) == lines[-1]
 
 
+def test_plain_lines_say_which_evaluation_start_of_how_many() -> None:
+    out = io.StringIO()
+    with Dashboard(stream=out) as dash:
+        for start in range(4):
+            dash.apply(_event("phase", phase="evaluation", start=start))
+            dash.apply({"rec": "pose", "t": 0.0, "phase": "evaluation", "start": start, "robot_ms": 0, "x": 0,
+                        "y": 0, "theta": 0, "laps": 0, "cross_m": 0, "home": False})
+    lines = out.getvalue().splitlines()
+    assert [line.split(" t=")[0] for line in lines] == [f"evaluation start {k}/4" for k in (1, 2, 3, 4)]
+
+
+def test_a_replay_is_titled_as_one() -> None:
+    console = Console(record=True, width=140, file=io.StringIO(), force_terminal=True, color_system=None)
+    with Dashboard(console=console, keep=True, replay=True) as dash:
+        for r in _records():
+            dash.apply(r)
+        dash.apply(_event("phase", phase="evaluation", start=1))
+    text = console.export_text()
+    assert "djsm replay of a run log · evaluation, start 2/4" in text and "djsm run ·" not in text
+
+
 def test_world_view_draws_headless(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
     monkeypatch.setenv("PYGAME_HIDE_SUPPORT_PROMPT", "1")
@@ -151,3 +172,23 @@ def test_world_view_draws_headless(monkeypatch: pytest.MonkeyPatch) -> None:
         hx, hy = view._px(*world.pose[:2])
         colours = {tuple(view.surface.get_at((hx + dx, hy + dy)))[:3] for dx in (-2, 0, 2) for dy in (-2, 0, 2)}
         assert colours - {(245, 245, 240)}, "the robot's body is drawn where the world has it"
+
+
+@pytest.mark.parametrize("display", [None, ":987"], ids=["unset", "unreachable"])
+@pytest.mark.parametrize("argv", [["view", "--seconds", "2"], ["run", "--view", "--quiet"]], ids=["view", "run"])
+def test_no_display_is_an_error_not_an_empty_run(display: str | None, argv: list[str], tmp_path: Path,
+                                                 monkeypatch: pytest.MonkeyPatch,
+                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    pytest.importorskip("pygame")
+    from host import cli
+
+    monkeypatch.chdir(tmp_path)
+    for name in ("SDL_VIDEODRIVER", "WAYLAND_DISPLAY", "DISPLAY"):
+        monkeypatch.delenv(name, raising=False)
+    if display:
+        monkeypatch.setenv("DISPLAY", display)  # set, but no X server answers there
+    assert cli.main([*argv, "--track", str(Path(__file__).parent / "data" / "ring.json")]) == 2
+    got = capsys.readouterr()
+    assert got.err.startswith(f"djsm {argv[0]}: error: no display is available for the live view (")
+    assert got.err.rstrip("\n").endswith("set SDL_VIDEODRIVER=dummy to draw into memory")
+    assert "laps" not in got.out and "training" not in got.out  # nothing was driven

@@ -4,15 +4,18 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
+import math
+import sys
+from collections.abc import Sequence
 from typing import Any
 
 from protocol import ConflictPolicy
 from sim import BUILTIN_TRACKS
 
 from ..doc_blocks import read_text
-from ..errors import UsageError
+from ..errors import FlashProblemError, UsageError
 from ..experiment import DEFAULT_MAX_TRAIN_LAPS, DEFAULT_MAX_TRAIN_S, DEFAULT_TRACK, DEFAULT_VARIANT, RUN_MODES, RunSpec
+from ..outputs import OutputPath, write_text_whole
 
 CONFLICTS = [c.name.lower() for c in ConflictPolicy]
 
@@ -29,7 +32,7 @@ def add_run_options(p: argparse.ArgumentParser, target_required: bool = False) -
                    help="cap on simulated training time, s (default %(default)s)")
     p.add_argument("--max-train-laps", type=float, default=DEFAULT_MAX_TRAIN_LAPS,
                    help="also stop training after this many laps of progress (default %(default)s; 0: no such cap)")
-    p.add_argument("--json", metavar="FILE", help="write the result as JSON to FILE")
+    p.add_argument("--json", metavar="FILE", action=OutputPath, help="write the result as JSON to FILE")
 
 
 def add_variant_option(p: argparse.ArgumentParser) -> None:
@@ -39,6 +42,13 @@ def add_variant_option(p: argparse.ArgumentParser) -> None:
 
 
 def spec_from(args: argparse.Namespace, seed: int) -> RunSpec:
+    """The RunSpec of the run options (UsageError, naming the option, for a bad cap)."""
+    if not (math.isfinite(args.max_train_s) and args.max_train_s > 0):
+        raise UsageError(f"--max-train-s {args.max_train_s:g}: give the seconds of simulated training, above 0")
+    # 0 keeps its documented meaning, no lap cap; a negative cap would end training at once.
+    if not (math.isfinite(args.max_train_laps) and args.max_train_laps >= 0):
+        raise UsageError(f"--max-train-laps {args.max_train_laps:g}: give the laps of training, above 0 "
+                         "(or 0 for no lap cap)")
     return RunSpec(target=args.target, seed=seed, track=args.track, variant=args.variant, mode=args.mode,
                    conflict=args.conflict, max_train_s=args.max_train_s,
                    max_train_laps=args.max_train_laps or None)
@@ -52,8 +62,9 @@ def require_at_least_one(**counts: int) -> None:
 
 
 def write_json(path: str | None, data: Any) -> None:
+    """``data`` as JSON into ``path`` (nothing for None); an earlier file survives a failed write."""
     if path:
-        Path(path).write_text(json.dumps(data, indent=2) + "\n")
+        write_text_whole(path, json.dumps(data, indent=2) + "\n")
 
 
 def read_json(path: str) -> Any:
@@ -63,3 +74,17 @@ def read_json(path: str) -> Any:
         return json.loads(text)
     except ValueError as exc:
         raise UsageError(f"{path} is not JSON: {exc}") from exc
+
+
+def add_strict_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--strict", action="store_true",
+                   help="exit with code 2 when boot found a damaged region in flash (a knowledge-base copy, "
+                        "a config slot, a short file) or there is no knowledge base")
+
+
+def warn_flash(command: str, where: str, problems: Sequence[str], strict: bool) -> None:
+    """Each problem as a warning on stderr; with ``strict`` they end the command."""
+    for problem in problems:
+        print(f"djsm {command}: warning: {where}: {problem}", file=sys.stderr, flush=True)
+    if strict and problems:
+        raise FlashProblemError(f"--strict: {where}: {'; '.join(problems)}")

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import sys
+from collections.abc import Sequence
 from contextlib import ExitStack
+from pathlib import Path
 from typing import Any
 
 from rich.console import Console
@@ -13,11 +16,14 @@ from protocol import Drive
 from protocol.limits import DEFAULT_BAUD
 from sim import Observation
 
+from .. import config_file, kb_tools
 from ..dashboard import Dashboard
-from ..errors import HostError
+from ..errors import HostError, LinkError
 from ..experiment import TickCallback, run_experiment
 from ..kb_table import format_run_kb, summary_line
+from ..link import Link
 from ..log import add_log_options, open_session_log
+from ..outputs import OutputPath
 from ..session import Session
 from .common import add_run_options, spec_from, write_json
 
@@ -31,7 +37,8 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--port", metavar="DEVICE",
                    help="a firmware already running on this device or pyserial URL; "
                         "without it the firmware model is started on a fresh virtual port")
-    p.add_argument("--flash", metavar="FILE", help="keep the firmware's flash in FILE (with the firmware started here); "
+    p.add_argument("--flash", metavar="FILE", action=OutputPath,
+                   help="keep the firmware's flash in FILE (with the firmware started here); "
                         "the knowledge base learned is saved there at the end")
     p.add_argument("--inprocess", action="store_true",
                    help="run the firmware in this process on an in-memory port (faster; same bytes)")
@@ -65,16 +72,61 @@ def faults_line(result: dict[str, Any]) -> str:
     return "faults survived: " + "; ".join(parts) if parts else ""
 
 
+def flash_lines(path: str, size_before: int | None, result: dict[str, Any]) -> list[str]:
+    """What a run did to its ``--flash`` file (``size_before``: None when it did not exist)."""
+    fw = result["firmware"]
+    lines: list[str] = []
+    if size_before is None:
+        lines.append(f"created ({fw['eeprom_total']} bytes)")
+    elif size_before != fw["eeprom_total"]:
+        lines.append(f"was {size_before} bytes, not {fw['eeprom_total']}: formatted to {fw['eeprom_total']} "
+                     "bytes, the regions that were readable kept")
+    examples = result["examples"]
+    lines.append(f"now holds the run's config (CRC {fw['config_crc']}) and the knowledge base learned "
+                 f"({len(result['positive'])} (+) / {len(result['negative'])} (-) hypotheses, "
+                 f"{len(examples['positive'])} (+) / {len(examples['negative'])} (-) examples)")
+    return [f"flash file {path}: {line}" for line in lines]
+
+
+def settings_lines(changes: Sequence[tuple[str, str, str]]) -> list[str]:
+    """The settings the run's config changes on the robot (``config_changes``), for stderr."""
+    if not changes:
+        return []
+    width = max(len(key) for key, _, _ in changes)
+    return ([f"the run's config replaces {len(changes)} setting(s) on the robot (old -> new; "
+             "`djsm flash FILE` puts a config back):"]
+            + [f"  {key:<{width}}  {before} -> {after}" for key, before, after in changes])
+
+
 def main(args: argparse.Namespace) -> int:
+    if args.view:
+        from ..view import check_display  # pygame is optional: load it only when asked
+
+        check_display()
     spec = spec_from(args, args.seed)
     spec.check()  # a bad target or track is reported before anything starts
     if args.flash and args.port:
         raise HostError("--flash names the flash of a firmware started here; it cannot go with --port")
     where = args.port or ("inprocess" if args.inprocess else "subprocess")
     track = spec.load_track()
+    flash_size = Path(args.flash).stat().st_size if args.flash and Path(args.flash).is_file() else None
     with open_session_log(args, NAME) as log:
         log.meta(spec=dataclasses.asdict(spec), where=where, track=track.to_dict(), baud=DEFAULT_BAUD,
                  control_period_ms=spec.firmware_config().control_period_ms)
+
+        def compare(link: Link) -> None:
+            # A robot flashed by hand (djsm flash) loses its settings to the run's: say which.
+            try:
+                old = kb_tools.read_config(link)
+            except LinkError as exc:
+                print(f"djsm run: warning: the robot's config could not be read before the upload ({exc}); "
+                      "the run's config replaces it", file=sys.stderr, flush=True)
+                return
+            changes = config_file.config_changes(old, spec.firmware_config())
+            log.event("settings_replaced", changes=[list(c) for c in changes])
+            for line in settings_lines(changes):
+                print(f"djsm run: {line}", file=sys.stderr, flush=True)
+
         with ExitStack() as stack:
             ticks: list[TickCallback] = [log.on_tick]
             if not args.quiet:
@@ -83,12 +135,16 @@ def main(args: argparse.Namespace) -> int:
                 from ..view import WorldView  # pygame is optional: load it only when asked
 
                 ticks.append(stack.enter_context(WorldView(track, title=f"djsm run, seed {spec.seed}")).on_tick)
-            result = run_experiment(spec, where, args.flash, on_tick=_chain(ticks), attach=log.attach)
+            result = run_experiment(spec, where, args.flash, on_tick=_chain(ticks), attach=log.attach,
+                                    before_upload=compare if args.port or flash_size is not None else None)
         log.event("result", result=result)
         print(format_run_kb(result))
         Console().print(f"{summary_line(result)}; wall {result['timing']['wall_s']:.1f} s", highlight=False)
         faults = faults_line(result)
         if faults:
             print(faults)  # one line, whatever the width: a log reader or a test greps for it
+        if args.flash:
+            for line in flash_lines(args.flash, flash_size, result):
+                print(f"djsm run: {line}", file=sys.stderr)
         write_json(args.json, result)
     return 0
