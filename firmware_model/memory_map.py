@@ -36,7 +36,9 @@ WORD_BYTES = 2
 #: was lost 4 (the approach from home, variant approach, or the lost state, variant
 #: recover: never both at once), the last nearest-rule answer (S 1, action 1), flags 1
 #: (mode, waiting for home, approaching, tables changed since that answer, the side where
-#: the line was last seen).
+#: the line was last seen: also memory pair LL of variant side), and 1 more bit of flags
+#: for memory pair HH of variant sighted (the line seen since home).  The memory pairs
+#: are computed into the state on each tick, not stored: the word is two bytes anyway.
 LEARNER_STATE = 16
 #: Sensor hysteresis state: one "sees" flag per sensor.
 SENSOR_STATE = 4

@@ -8,6 +8,7 @@ base and the same JSON apart from the ``timing`` block.  Sweeps map it over seed
 from __future__ import annotations
 
 import dataclasses
+import math
 import tempfile
 import time
 from collections.abc import Callable, Iterable, Iterator
@@ -54,6 +55,8 @@ DEFAULT_TRACK = "oval"
 #: recommended preset, whatever it is now (host.presets, docs/results.md).
 DEFAULT_VARIANT = DEFAULT
 RUN_MODES = ("rl", "teacher")
+#: A robot whose centre stays this close to one point is not going anywhere.
+STUCK_RADIUS_M = 0.02
 
 TickCallback = Callable[[str, Session, Observation, Drive], None]
 
@@ -208,6 +211,9 @@ def train(session: Session, spec: RunSpec, on_tick: TickCallback | None = None) 
     last = obs
     start_t = obs.t_ms
     complete = False
+    # The paper's first failure mode: a rule's action that gets nowhere is never judged
+    # (no timeout applies to it), so the robot can sit for minutes against a wall.
+    stuck = _StuckUnderRule()
     while obs.t_ms - start_t < cap_ms:
         homes = session.counters.homes
         action = Action[teacher(obs.adc)] if teacher is not None else None
@@ -216,6 +222,7 @@ def train(session: Session, spec: RunSpec, on_tick: TickCallback | None = None) 
         drive = session.tick(obs, action)
         if on_tick:
             on_tick("training", session, obs, drive)
+        stuck.update(obs, drive)
         step_m = _way_along_line(last, obs, near_m)
         way += step_m
         if lap is not None:
@@ -245,8 +252,30 @@ def train(session: Session, spec: RunSpec, on_tick: TickCallback | None = None) 
         "sim_seconds": round((obs.t_ms - start_t) / 1000.0, 3),
         "laps": round(laps, 3),
         "complete": complete,
+        "max_train_s": spec.max_train_s,
+        "stuck_under_rule_s": round(stuck.longest_ms / 1000.0, 3),
         **({"teacher_states": sorted(met)} if teacher is not None else {}),
     }
+
+
+class _StuckUnderRule:
+    """The longest stretch of training ticks all driven by a rule while the robot's
+    centre stays within STUCK_RADIUS_M of where the stretch began."""
+
+    def __init__(self) -> None:
+        self.longest_ms = 0
+        self._t0: int | None = None
+        self._at = (0.0, 0.0)
+
+    def update(self, obs: Observation, drive: Drive) -> None:
+        x, y = obs.pose[0], obs.pose[1]
+        if drive.source != Source.HYPOTHESIS:
+            self._t0 = None
+            return
+        if self._t0 is None or math.hypot(x - self._at[0], y - self._at[1]) > STUCK_RADIUS_M:
+            self._t0, self._at = obs.t_ms, (x, y)
+            return
+        self.longest_ms = max(self.longest_ms, obs.t_ms - self._t0)
 
 
 def evaluate(session: Session, config: FirmwareConfig, on_tick: TickCallback | None = None) -> dict[str, Any]:

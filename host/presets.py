@@ -30,7 +30,7 @@ from protocol.features import BY_NAME, memory_pairs
 from .errors import UsageError
 
 #: Where ``default`` points.  Moving it is a decision of the results (docs/results.md).
-DEFAULT_PRESET = "reflex_v2"
+DEFAULT_PRESET = "memory_v1"
 #: The name that follows the recommendation.
 DEFAULT = "default"
 #: A preset's name is short enough to read in a table, a title and a usage line.
@@ -186,3 +186,7 @@ register("reflex_v1", ("forward", "closed", "strict", "ban", "goal", "approach",
 register("reflex_v2", ("forward", "closed", "strict", "ban", "goal", "approach", "analogy", "recover", "cases",
                        "untried", "wide", "crossing", "hold"),
          "reflex_v1 with the nearest case, untried moves first and the reflex's crossing logic")
+register("memory_v1", ("forward", "closed", "strict", "ban", "goal", "analogy", "cases", "untried", "exact", "retreat",
+                       "sighted", "patient"),
+         "no reflex, no script: the lost state learned with the memory pair HH (B allowed there), "
+         "the exact example first, patient draws")

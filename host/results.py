@@ -30,31 +30,50 @@ NEW_TARGETS = ("P3", "P2 OR P3", "P1 OR P2")
 #: Track files the project was never tuned on, shipped with the results.
 NEW_TRACKS = ("docs/results/tracks/hairpin.json", "docs/results/tracks/kidney.json")
 
-#: The lost state as a reflex, with the ideas it combines with (both tables show them).
-RECOVER_IDEAS = ("forward_closed_ban_goal_approach_recover", "forward_closed_strict_ban_goal_approach_recover",
-                 "forward_closed_ban_goal_approach_analogy_recover",
-                 "forward_closed_strict_ban_goal_approach_analogy_recover",
-                 "forward_closed_strict_ban_goal_approach_analogy_recover_eager",
-                 "forward_closed_strict_ban_goal_approach_analogy_recover_cases",
-                 "forward_closed_strict_ban_goal_approach_analogy_recover_untried",
-                 "forward_closed_strict_ban_goal_approach_analogy_recover_cases_untried",
-                 "forward_closed_strict_ban_goal_approach_analogy_recover_cases_untried_negcases",
-                 "forward_closed_strict_ban_goal_approach_analogy_recover_cases_untried_wide",
-                 "forward_closed_strict_ban_goal_approach_analogy_recover_cases_untried_wide_crossing",
-                 "forward_closed_strict_ban_goal_approach_analogy_recover_cases_untried_wide_crossing_hold")
+#: Training cut to this (simulated seconds) is the untrained control of a variant:
+#: every good rate is shown beside it, and it must be 0 (DESIGN section 5).
+CONTROL_TRAIN_S = 0.01
+#: The presets that drive by a reflex, kept for comparison with the learned lost state.
+REFLEX_PRESETS = ("reflex_v1", "reflex_v2")
 
-#: Each idea alone and the combinations worth showing (docs/djsm.md, Variants).
-ABLATION = ("paper", "forward", "ban", "closed", "goal", "strict", "forward_ban", "forward_closed_ban",
-            "forward_closed_ban_goal", "forward_strict_ban_goal", "retreat", "retreat_closed_ban_goal",
-            "forward_closed_ban_goal_patient", "forward_closed_ban_goal_analogy",
-            "forward_closed_ban_goal_analogy_always", "forward_closed_ban_goal_approach_analogy",
-            "forward_closed_strict_ban_goal_analogy", *RECOVER_IDEAS)
 
-#: Ideas for the lost state, measured where it matters: after the 90° corners.
-LOST_IDEAS = ("forward_closed_ban_goal", "forward_closed_strict_ban_goal_analogy", "retreat_closed_ban_goal",
-              "retreat_closed_ban_goal_approach", "retreat_closed_strict_ban_goal_approach",
-              "retreat_closed_ban_goal_approach_analogy", "retreat_closed_ban_goal_patient_approach_analogy",
-              *RECOVER_IDEAS)
+def ablation_variants(preset: str = DEFAULT_VARIANT) -> tuple[str, ...]:
+    """What each idea adds, one at a time: ``paper+f`` for each feature f of ``preset``
+    (with what f needs), and ``preset-f`` (with what needs f), canonical spellings."""
+    features = parse_variant(preset).features
+    out = ["paper", canonical(preset)]
+    for f in sorted(features):
+        out.append(canonical("paper+" + "+".join(_with_needs(f))))
+        out.append(canonical(preset + "".join(f"-{g}" for g in sorted(_needing(f, features)))))
+    return tuple(dict.fromkeys(out))
+
+
+def _with_needs(feature: str) -> list[str]:
+    """``feature`` and the first way to meet each of its needs, recursively."""
+    from protocol.features import BY_NAME
+
+    names = [feature]
+    for need in BY_NAME[feature].needs:
+        names += [n for n in _with_needs(need.split("|")[0]) if n not in names]
+    return names
+
+
+def _needing(feature: str, features: Iterable[str]) -> set[str]:
+    """``feature`` and every feature of ``features`` that cannot stay without it."""
+    from protocol.features import BY_NAME
+
+    gone = {feature}
+    changed = True
+    while changed:
+        changed = False
+        for f in features:
+            if f in gone:
+                continue
+            if any(not any(n in set(features) - gone for n in need.split("|")) for need in BY_NAME[f].needs):
+                gone.add(f)
+                changed = True
+    return gone
+
 
 Log = Callable[[str], None]
 
@@ -69,13 +88,20 @@ class Study:
     tracks: tuple[str, ...]
     seeds: int
     mode: str = "rl"
+    #: Training cut to this many simulated seconds (the untrained control); None: the default budget.
+    max_train_s: float | None = None
 
     def specs(self) -> list[RunSpec]:
+        budget = {} if self.max_train_s is None else {"max_train_s": self.max_train_s}
         return [
-            RunSpec(target=t, seed=s, track=tr, variant=v, mode=self.mode)
+            RunSpec(target=t, seed=s, track=tr, variant=v, mode=self.mode, **budget)  # type: ignore[arg-type]
             for v in self.variants for t in self.targets for tr in self.tracks
             for s in range(1, self.seeds + 1)
         ]
+
+    def control(self) -> "Study":
+        """The same runs with nothing learned."""
+        return dataclasses.replace(self, name=f"{self.name} control", max_train_s=CONTROL_TRAIN_S)
 
 
 def spec_key(spec: RunSpec) -> str:
@@ -104,6 +130,8 @@ class RunStore:
             for line in path.read_text().splitlines():
                 if line.strip():
                     row = json.loads(line)
+                    if "result_v1" not in row["result"]:
+                        continue  # judged before DESIGN section 5 changed: to be made again
                     self.runs[spec_key(RunSpec(**row["spec"]))] = _canonical_result(row["result"])
 
     def missing(self, specs: Iterable[RunSpec]) -> list[RunSpec]:
@@ -118,8 +146,9 @@ class RunStore:
         return [self.runs[spec_key(s)] for s in specs if spec_key(s) in self.runs]
 
 
-def _identity(variant: str, target: str, seed: int, mode: str, track_name: str) -> tuple[str, str, int, str, str]:
-    return (canonical(variant), target, seed, mode, track_name)
+def _identity(variant: str, target: str, seed: int, mode: str, track_name: str,
+              untrained: bool) -> tuple[str, str, int, str, str, bool]:
+    return (canonical(variant), target, seed, mode, track_name, untrained)
 
 
 def run_study(study: Study, store: RunStore, jobs: int, log: Log, run: bool = True) -> list[dict[str, Any]]:
@@ -131,11 +160,13 @@ def run_study(study: Study, store: RunStore, jobs: int, log: Log, run: bool = Tr
     elif todo:
         log(f"{study.name}: {len(todo)} of {len(specs)} runs to do")
         names = {tr: RunSpec(track=tr).load_track().name for tr in study.tracks}
-        by_identity = {_identity(s.variant, s.target, s.seed, s.mode, names[s.track]): s for s in todo}
+        by_identity = {_identity(s.variant, s.target, s.seed, s.mode, names[s.track],
+                                 s.max_train_s == CONTROL_TRAIN_S): s for s in todo}
         done = [0]
 
         def save(result: dict[str, Any]) -> None:
-            key = _identity(result["variant"], result["target"], result["seed"], result["mode"], result["track"])
+            key = _identity(result["variant"], result["target"], result["seed"], result["mode"], result["track"],
+                            result["training"]["max_train_s"] == CONTROL_TRAIN_S)
             store.add(by_identity[key], result)
             done[0] += 1
             if done[0] % 25 == 0 or done[0] == len(todo):
@@ -161,6 +192,9 @@ def summarise(runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "runs": n,
         "good": good,
         "good_rate": good / n if n else 0.0,
+        "good_v1": sum(r["result_v1"] == "good" for r in runs),
+        "rule_share_median": statistics.median(r["evaluation"]["rule_share"] for r in runs) if n else 0.0,
+        "lap_time_ratio_median": statistics.median(r["evaluation"]["lap_time_ratio"] for r in runs) if n else 0.0,
         "train_s_median": statistics.median(train_s) if n else 0.0,
         "train_s_p90": sorted(train_s)[int(0.9 * (n - 1))] if n else 0.0,
         "laps_median": statistics.median(laps) if n else 0.0,
@@ -169,7 +203,19 @@ def summarise(runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "pos_median": statistics.median(len(r["positive"]) for r in runs) if n else 0,
         "neg_median": statistics.median(len(r["negative"]) for r in runs) if n else 0,
         "no_negative": sum(not r["negative"] for r in runs),
+        "stuck": sum(r["training"].get("stuck_under_rule_s", 0.0) >= STUCK_S for r in runs),
+        "home_trap": sum(is_home_trap(r) for r in runs),
     }
+
+
+#: A run whose robot sat this long under one rule without moving is stuck (failure mode 1).
+STUCK_S = 30.0
+#: So many homes with no (+)hypothesis at the end is the rule-5 home trap (failure mode 2).
+HOME_TRAP_HOMES = 100
+
+
+def is_home_trap(run: dict[str, Any]) -> bool:
+    return run["training"]["homes"] >= HOME_TRAP_HOMES and not run["positive"]
 
 
 def table(rows: Sequence[tuple[str, ...]], header: tuple[str, ...]) -> str:
@@ -178,14 +224,23 @@ def table(rows: Sequence[tuple[str, ...]], header: tuple[str, ...]) -> str:
     return "\n".join(out)
 
 
-def summary_rows(groups: dict[tuple[str, ...], list[dict[str, Any]]]) -> list[tuple[str, ...]]:
+def summary_rows(groups: dict[tuple[str, ...], list[dict[str, Any]]],
+                 controls: dict[tuple[str, ...], list[dict[str, Any]]] | None = None) -> list[tuple[str, ...]]:
+    """One row per group; with ``controls`` (the same keys, training cut to nothing) the
+    untrained control's good rate stands beside each good rate."""
     rows = []
     for key, runs in groups.items():
         s = summarise(runs)
-        rows.append((*key, f"{s['good']}/{s['runs']} ({_pct(s['good'], s['runs'])})",
+        control = "-"
+        if controls is not None and controls.get(key):
+            c = summarise(controls[key])
+            control = f"{c['good']}/{c['runs']} ({_pct(c['good'], c['runs'])})"
+        rows.append((*key, f"{s['good']}/{s['runs']} ({_pct(s['good'], s['runs'])})", control,
+                     f"{s['good_v1']}/{s['runs']}", f"{s['rule_share_median']:.3f}",
+                     f"{s['lap_time_ratio_median']:.2f}",
                      f"{s['train_s_median']:.0f} / {s['train_s_p90']:.0f}", f"{s['laps_median']:.2f}",
                      f"{s['within_two_laps']}/{s['runs']}", f"{s['pos_median']:g} / {s['neg_median']:g}",
-                     f"{s['no_negative']}/{s['runs']}"))
+                     f"{s['stuck']} / {s['home_trap']}"))
     return rows
 
 
@@ -201,13 +256,14 @@ def teacher_rows(groups: dict[tuple[str, ...], list[dict[str, Any]]]) -> list[tu
 
         rows.append((*key, median(r["training"]["examples_pos"] for r in runs),
                      median(len(r["positive"]) for r in runs), median(m["by_rule"] for m in probed),
-                     median(m["same"] for m in probed),
-                     f"{sum(m['same'] == m['states'] for m in probed)}/{len(probed)}"))
+                     median(m.get("met", 0) for m in probed), median(m.get("same_met", 0) for m in probed),
+                     f"{sum(m.get('same_met', -1) == m.get('met') for m in probed)}/{len(probed)}"))
     return rows
 
 
-SUMMARY_HEADER = ("good", "training s (median / p90)", "training laps (median)",
-                  "complete within 2 laps", "(+)/(−) hypotheses (median)", "runs without (−)")
+SUMMARY_HEADER = ("good", "untrained control", "good, earlier definition", "rule share (median)",
+                  "2-lap time / teacher's (median)", "training s (median / p90)", "training laps (median)",
+                  "complete within 2 laps", "(+)/(−) hypotheses (median)", "stuck / home trap")
 
 
 def group(runs: Iterable[dict[str, Any]], *keys: str) -> dict[tuple[str, ...], list[dict[str, Any]]]:
@@ -299,64 +355,83 @@ class Plan:
     baseline_seeds: int = 10
     teacher_seeds: int = 10
     recommended: str = DEFAULT_VARIANT
-    ablation: tuple[str, ...] = ABLATION
-    lost_ideas: tuple[str, ...] = LOST_IDEAS
-    lost_track: str = "corners"
+    ablation: tuple[str, ...] = ()
+    reflexes: tuple[str, ...] = REFLEX_PRESETS
     tracks: tuple[str, ...] = tuple(BUILTIN_TRACKS)
     new_tracks: tuple[str, ...] = NEW_TRACKS
     new_targets: tuple[str, ...] = NEW_TARGETS
     budgets: tuple[float, ...] = (15.0, 30.0, 60.0, 120.0, 300.0)
+    teacher_variants: tuple[str, ...] = ("paper", "paper+exact", DEFAULT_VARIANT)
 
     def studies(self) -> dict[str, Study]:
+        """Every study and, for those a good rate is read from, its untrained control."""
         first = self.tracks[:1]
-        return {
+        main = {
             "reproduction": Study("reproduction", ("paper",), PAPER_TARGETS, self.tracks, self.seeds),
             "recommended": Study("recommended", (self.recommended,), PAPER_TARGETS, self.tracks, self.seeds),
-            "ablation": Study("ablation", self.ablation, PAPER_TARGETS, first, self.ablation_seeds),
-            "lost": Study("lost", self.lost_ideas, PAPER_TARGETS, (self.lost_track,), self.ablation_seeds),
+            "reflex": Study("reflex", self.reflexes, PAPER_TARGETS, self.tracks, self.ablation_seeds),
+            "ablation": Study("ablation", self.ablation or ablation_variants(self.recommended), PAPER_TARGETS,
+                              first, self.ablation_seeds),
             "generalisation": Study("generalisation", (self.recommended,), self.new_targets + PAPER_TARGETS[:1],
                                     self.new_tracks + first, self.ablation_seeds),
-            "teacher": Study("teacher", ("paper",), PAPER_TARGETS[:1], self.tracks, self.teacher_seeds,
-                             mode="teacher"),
         }
+        controls = {f"{name} control": study.control() for name, study in main.items()}
+        teacher = Study("teacher", self.teacher_variants, PAPER_TARGETS[:1], self.tracks, self.teacher_seeds,
+                        mode="teacher")
+        return {**main, **controls, "teacher": teacher, "teacher control": teacher.control()}
 
 
 def readme_learning(plan: Plan, runs: dict[str, list[dict[str, Any]]]) -> str:
-    """The README's learning block: good runs of ``paper`` and the recommended variant
-    per target and track, and the paper's observations in numbers."""
-    repro = group(runs["reproduction"], "target", "track")
-    rec = group(runs["recommended"], "target", "track")
-
-    def cell(rows: list[dict[str, Any]]) -> str:
-        s = summarise(rows)
-        return f"{s['good']}/{s['runs']} ({_pct(s['good'], s['runs'])})"
-
+    """The README's learning block: good runs of ``paper``, the recommended preset and
+    the reflex presets per target and track, each beside its untrained control, and the
+    paper's observations in numbers."""
     tracks = [RunSpec(track=tr).load_track().name for tr in plan.tracks]
-    rows = [(t, tr, cell(repro.get((t, tr), [])), cell(rec.get((t, tr), [])))
-            for t in PAPER_TARGETS for tr in tracks]
-    soft = [r for r in runs["reproduction"] if r["target"] == PAPER_TARGETS[-1]]
-    hard = [r for r in runs["reproduction"] if r["target"] == PAPER_TARGETS[0] and r["track"] == tracks[0]]
+    columns = [("reproduction", "paper"), ("recommended", canonical(plan.recommended)),
+               *(("reflex", canonical(v)) for v in plan.reflexes)]
+
+    def cell(study: str, variant: str, target: str, track: str) -> str:
+        sel = [r for r in runs[study] if (r["variant"], r["target"], r["track"]) == (variant, target, track)]
+        ctl = [r for r in runs[f"{study} control"]
+               if (r["variant"], r["target"], r["track"]) == (variant, target, track)]
+        s, c = summarise(sel), summarise(ctl)
+        return f"{s['good']}/{s['runs']} (control {c['good']}/{c['runs']}; earlier {s['good_v1']})"
+
+    rows = [(t, tr, *(cell(st, v, t, tr) for st, v in columns)) for t in PAPER_TARGETS for tr in tracks]
+    repro = runs["reproduction"]
+    good_paper = [r for r in repro if r["result"] == "good"]
     gen = [summarise(v) for (t, tr), v in group(runs["generalisation"], "target", "track").items()
            if not (t in PAPER_TARGETS and tr in tracks)]
+    rec = summarise(runs["recommended"])
     lines = [
         f"From `djsm results --seeds {plan.seeds} --ablation-seeds {plan.ablation_seeds} --baseline-seeds "
-        f"{plan.baseline_seeds} --readme README.md` (the whole page, its figures and every run are in "
-        "[docs/results.md](docs/results.md)); good runs per target and track, every variant with the same "
-        "training budget (a lap without an unknown state, two laps, or 300 s):",
+        f"{plan.baseline_seeds} --teacher-seeds {plan.teacher_seeds} --readme README.md` (the whole page, its "
+        "figures and every run are in [docs/results.md](docs/results.md)). Good runs under DESIGN section 5 per "
+        "target and track; beside each, the same runs untrained (training cut to "
+        f"{CONTROL_TRAIN_S} s: nothing learned) and the count under the earlier definition (`result_v1`):",
         "",
-        table(rows, ("target", "track", "`paper`", f"`{canonical(plan.recommended)}` (default)")),
+        table(rows, ("target", "track", *(f"`{v}`" + (" (default)" if st == "recommended" else "")
+                                        for st, v in columns))),
         "",
-        f"* `paper` with the soft target `{PAPER_TARGETS[-1]}` formed no (−)hypothesis in "
-        f"{sum(not r['negative'] for r in soft)} of {len(soft)} runs.",
-        f"* `paper` with `{PAPER_TARGETS[0]}` on the {tracks[0]} completed training (a lap without an unknown "
-        f"state) within two laps in {summarise(hard)['within_two_laps']} of {len(hard)} runs.",
+        f"* `{canonical(plan.recommended)}` (default): median rule share {rec['rule_share_median']:.3f}, median "
+        f"two-lap time {rec['lap_time_ratio_median']:.2f} × the teacher's, training complete within two laps "
+        f"in {rec['within_two_laps']} of {rec['runs']} runs.",
+        f"* `paper`: the robot sat under one rule without moving for {STUCK_S:.0f} s or more in "
+        f"{sum(r['training'].get('stuck_under_rule_s', 0) >= STUCK_S for r in repro)} of {len(repro)} runs, "
+        f"and was caught in the rule-5 home trap ({HOME_TRAP_HOMES}+ homes, no (+)hypothesis) in "
+        f"{sum(is_home_trap(r) for r in repro)}.",
     ]
+    if good_paper:
+        lines.append(f"* `paper`'s good runs ({len(good_paper)}) trained a median "
+                     f"{statistics.median(r['training']['sim_seconds'] for r in good_paper):.0f} s and "
+                     f"{statistics.median(r['training']['laps'] for r in good_paper):.2f} laps; all its runs "
+                     f"{statistics.median(r['training']['sim_seconds'] for r in repro):.0f} s and "
+                     f"{statistics.median(r['training']['laps'] for r in repro):.2f} laps.")
     if gen:
         rates = [g["good_rate"] * 100 for g in gen]
         spread = f"{min(rates):.0f}%" if min(rates) == max(rates) else f"{min(rates):.0f}% to {max(rates):.0f}%"
-        lines.append(f"* On the tracks and targets the project was never tuned on, `{canonical(plan.recommended)}` is good in "
-                     f"{spread} of runs ({len(gen)} target and track pairs, "
-                     f"{sum(g['runs'] for g in gen)} runs).")
+        lines.append(f"* On the tracks and targets the project was never tuned on, "
+                     f"`{canonical(plan.recommended)}` is good in {spread} of runs ({len(gen)} target and track "
+                     f"pairs, {sum(g['runs'] for g in gen)} runs).")
     return "\n".join(lines)
 
 
@@ -440,15 +515,23 @@ def _baseline_section(plan: Plan, jobs: int, log: Log, fig_dir: Path, run: bool 
 def _page(plan: Plan, runs: dict[str, list[dict[str, Any]]], fig_dir: Path, baseline_text: str,
           machine: dict[str, Any]) -> str:
     rel = fig_dir.name
-    repro = group(runs["reproduction"], "variant", "target", "track")
-    rec = group(runs["recommended"], "variant", "target", "track")
-    figure_good_rates({**repro, **rec}, fig_dir / "good_rate.png", "good runs per variant, target, track")
-    figure_training(group(runs["reproduction"] + runs["recommended"], "variant", "target"), fig_dir / "training.png")
-    abl = group(runs["ablation"], "variant", "target")
-    if abl:
-        figure_good_rates(abl, fig_dir / "ablation.png", f"each idea alone and combined (oval, {plan.ablation_seeds} seeds)")
-    gen = group(runs["generalisation"], "variant", "target", "track")
     head = ("variant", "target", "track")
+
+    def grouped(study: str, *keys: str) -> tuple[dict[tuple[str, ...], list[dict[str, Any]]],
+                                                 dict[tuple[str, ...], list[dict[str, Any]]]]:
+        return group(runs[study], *keys), group(runs.get(f"{study} control", []), *keys)
+
+    repro, repro_c = grouped("reproduction", *head)
+    rec, rec_c = grouped("recommended", *head)
+    reflex, reflex_c = grouped("reflex", *head)
+    abl, abl_c = grouped("ablation", "variant", "target")
+    gen, gen_c = grouped("generalisation", *head)
+    teacher, teacher_c = grouped("teacher", *head)
+    figure_good_rates({**repro, **rec, **reflex}, fig_dir / "good_rate.png", "good runs (DESIGN section 5)")
+    figure_training(group(runs["reproduction"] + runs["recommended"], "variant", "target"), fig_dir / "training.png")
+    if abl:
+        figure_good_rates(abl, fig_dir / "ablation.png", f"one idea at a time ({plan.tracks[0]}, "
+                                                         f"{plan.ablation_seeds} seeds)")
     lines = [
         "# Results",
         "",
@@ -458,64 +541,110 @@ def _page(plan: Plan, runs: dict[str, list[dict[str, Any]]], fig_dir: Path, base
         "",
         "A run trains from the track's home pose until a whole lap passes without an unknown state, or two laps",
         "of progress, or 300 s of simulated time, whichever comes first (the same budget for every variant;",
-        "laps count progress along the centreline made within three line widths of it, so a jump of the",
-        "nearest centreline point while the robot is off the line is no lap),",
-        "then is judged by the design's evaluation: learning frozen, four starts on the line, each must make two",
-        "laps within three times the built-in teacher's time without leaving the line.",
+        "laps count progress along the centreline made within three line widths of it).",
+        "Then it is judged by DESIGN section 5, which judges the knowledge base: learning frozen, four starts",
+        "on the line; each must make two laps of progress along the line within two times the built-in",
+        "teacher's time, never stay more than 3 line widths off it for over 2 s, and take at least 95% of its",
+        "ticks' actions from what was learned (a random draw, a reflex or a scripted move counts against it).",
+        "",
+        f"Every good rate stands beside its **untrained control**: the same runs with training cut to "
+        f"{CONTROL_TRAIN_S} s, nothing learned. A rate the control reaches too shows nothing. The column",
+        "*good, earlier definition* is `result_v1` (three times the teacher's time, progress counted anywhere,",
+        "no rule share), under which the untrained reflex presets were good. *Stuck / home trap* counts the",
+        f"paper's two failure modes: a robot that sat under one rule without moving for {STUCK_S:.0f} s or more",
+        f"(no timeout applies to a rule's action), and one sent home {HOME_TRAP_HOMES} or more times that ends",
+        "with no (+)hypothesis (rule 5 judges every way from home bad).",
         "",
         f"Seeds: {plan.seeds} per target and track in sections 1 and 2, {plan.ablation_seeds} per variant and",
-        f"target in the ablation and the generalisation check, {plan.baseline_seeds} per budget in section 3,",
-        f"{plan.teacher_seeds} per track in section 4 (`djsm results --seeds {plan.seeds} --ablation-seeds "
-        f"{plan.ablation_seeds} --baseline-seeds {plan.baseline_seeds}`).",
+        f"target for the reflex presets, the ablation and the generalisation check, {plan.baseline_seeds} per",
+        f"budget in section 3, {plan.teacher_seeds} per track in section 4 (`djsm results --seeds {plan.seeds} "
+        f"--ablation-seeds {plan.ablation_seeds} --baseline-seeds {plan.baseline_seeds} --teacher-seeds "
+        f"{plan.teacher_seeds}`).",
         "",
         "## 1. The paper's method, reproduced (variant `paper`)",
         "",
-        table(summary_rows(repro), head + SUMMARY_HEADER),
+        table(summary_rows(repro, repro_c), head + SUMMARY_HEADER),
         "",
         f"![good rate]({rel}/good_rate.png)",
         "",
         f"![training time]({rel}/training.png)",
         "",
     ]
+    lines += _failure_traces(runs["reproduction"])
     for target in PAPER_TARGETS:
         sel = [r for r in runs["reproduction"] if r["target"] == target]
         lines += [f"Example knowledge bases, target `{target}` (the first three runs):", "",
                   example_tables(sel), ""]
     lines += [
-        f"## 2. Beating the paper: variant `{canonical(plan.recommended)}` (`default`)",
+        f"## 2. Beating the paper: `{canonical(plan.recommended)}` (`default`)",
         "",
-        table(summary_rows(rec), head + SUMMARY_HEADER),
+        table(summary_rows(rec, rec_c), head + SUMMARY_HEADER),
         "",
     ]
     for target in PAPER_TARGETS:
         sel = [r for r in runs["recommended"] if r["target"] == target]
         lines += [f"Example knowledge bases, target `{target}`:", "", example_tables(sel), ""]
+    lines += [
+        "### The presets that drive by a reflex, for comparison",
+        "",
+        "They turn to where the line was last seen by a hand-written reflex (`recover`) and drive from home to",
+        "the line by a script (`approach`); the reflex's ticks count against the rule share.",
+        "",
+        table(summary_rows(reflex, reflex_c), head + SUMMARY_HEADER),
+        "",
+    ]
     if abl:
-        lines += [f"### Each idea, alone and combined (track {plan.tracks[0]})", "",
-                  table(summary_rows(abl), ("variant", "target") + SUMMARY_HEADER), "",
+        lines += [f"### One idea at a time, from `paper` and from `{canonical(plan.recommended)}` "
+                  f"(track {plan.tracks[0]})", "",
+                  table(summary_rows(abl, abl_c), ("variant", "target") + SUMMARY_HEADER), "",
                   f"![ablation]({rel}/ablation.png)", "", *idea_effects(abl), ""]
-    lost = group(runs["lost"], "variant", "target", "track")
-    if lost:
-        lines += ["### The lost state: ideas for the 90° corners", "",
-                  table(summary_rows(lost), head + SUMMARY_HEADER), ""]
     lines += [
         "### On tracks and targets the project was never tuned on",
         "",
-        table(summary_rows(gen), head + SUMMARY_HEADER),
+        table(summary_rows(gen, gen_c), head + SUMMARY_HEADER),
         "",
         "## 3. Against tabular Q-learning at equal budgets of simulated training time",
         "",
         baseline_text,
         "",
-        "## 4. Learning from the teacher (variant `paper`, teacher mode)",
+        "## 4. Learning from the teacher (teacher mode)",
         "",
-        table(summary_rows(group(runs["teacher"], "variant", "target", "track")), head + SUMMARY_HEADER),
+        "The teacher reads the sensors with the firmware's thresholds and hysteresis, so its examples never",
+        "contradict. A single example is no JSM hypothesis: `paper` knows no rule for a state the teacher met",
+        "once with its own move, and on the oval and the S-bend the teacher meets three states, each with",
+        "another move. `exact` lets the (+)example of exactly the state decide first.",
+        "",
+        table(summary_rows(teacher, teacher_c), head + SUMMARY_HEADER),
         "",
     ]
-    lines += ["What it took and whether the robot moves as the teacher: its move in each of the 16 line "
-              "states, asked in work mode after training (medians over the seeds):", "",
-              table(teacher_rows(group(runs["teacher"], "variant", "target", "track")),
-                    head + ("(+)examples", "(+)hypotheses", "states a rule decides", "states moved as the teacher",
-                            "runs moving as the teacher in all 16")), ""]
+    lines += ["Whether the robot moves as the teacher: its move in each of the 16 line states, asked in work "
+              "mode after training, against the teacher's (medians over the seeds):", "",
+              table(teacher_rows(teacher),
+                    head + ("(+)examples", "(+)hypotheses", "states a rule decides", "states the teacher met",
+                            "of those, moved as the teacher", "runs moving as the teacher in every state it met")),
+              ""]
     lines += ["Example knowledge bases learned from the teacher:", "", example_tables(runs["teacher"], 2), ""]
     return "\n".join(lines)
+
+
+def _failure_traces(runs: Sequence[dict[str, Any]]) -> list[str]:
+    """One example of each of the paper's failure modes, from the stored runs."""
+    out = ["### The paper's two failure modes", ""]
+    stuck = sorted((r for r in runs if r["training"].get("stuck_under_rule_s", 0) >= STUCK_S),
+                   key=lambda r: -r["training"]["stuck_under_rule_s"])
+    trap = [r for r in runs if is_home_trap(r)]
+    if stuck:
+        r = stuck[0]
+        out += [f"*Stuck under a rule.* Target `{r['target']}`, {r['track']}, seed {r['seed']}: the robot sat "
+                f"{r['training']['stuck_under_rule_s']:.0f} s under one rule without moving 2 cm, in "
+                f"{r['training']['sim_seconds']:.0f} s of training ({r['training']['homes']} homes). Its rules:", "",
+                "```", format_run_kb(r), "```", ""]
+    if trap:
+        r = max(trap, key=lambda r: r["training"]["homes"])
+        out += [f"*The home trap.* Target `{r['target']}`, {r['track']}, seed {r['seed']}: "
+                f"{r['training']['homes']} homes in {r['training']['sim_seconds']:.0f} s and no (+)hypothesis; "
+                f"rules 1 and 5 judged every move tried on the way from home bad "
+                f"({r['training']['classified']} by rule). Its rules:", "", "```", format_run_kb(r), "```", ""]
+    if not stuck and not trap:
+        out += ["Neither failure mode occurred in these runs.", ""]
+    return out

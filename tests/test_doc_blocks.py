@@ -51,13 +51,15 @@ def test_readme_speed_block_is_the_output_of_djsm_bench() -> None:
 
 def test_readme_learning_block_is_the_output_of_djsm_results() -> None:
     block = read_block(README.read_text(), "learning")
-    counts = {name: int(n) for name, n in re.findall(r"--(seeds|ablation-seeds|baseline-seeds) (\d+)", block)}
+    counts = {name: int(n) for name, n in
+              re.findall(r"--(seeds|ablation-seeds|baseline-seeds|teacher-seeds) (\d+)", block)}
     plan = Plan(seeds=counts["seeds"], ablation_seeds=counts["ablation-seeds"],
-                baseline_seeds=counts["baseline-seeds"])
+                baseline_seeds=counts["baseline-seeds"], teacher_seeds=counts["teacher-seeds"])
     store = RunStore(ROOT / "docs" / "results" / "runs.jsonl")
     studies = plan.studies()
     runs = {name: run_study(studies[name], store, 1, lambda _: None, run=False)
-            for name in ("reproduction", "recommended", "generalisation")}
+            for name in ("reproduction", "recommended", "reflex", "generalisation", "reproduction control",
+                         "recommended control", "reflex control")}
     assert block == readme_learning(plan, runs), "README is out of step with docs/results: run djsm results --readme"
 
 

@@ -16,7 +16,7 @@ RING = str(Path(__file__).parent / "data" / "ring.json")
 def test_regenerate_writes_the_page_from_runs_and_resumes(tmp_path: Path) -> None:
     plan = Plan(seeds=1, ablation_seeds=1, baseline_seeds=1, teacher_seeds=1, tracks=(RING,),
                 new_tracks=(), new_targets=("P3",), ablation=("paper", "forward"), budgets=(10.0,),
-                lost_ideas=("retreat_closed_ban_goal_approach",), lost_track=RING)
+                reflexes=("reflex_v2",), teacher_variants=("paper+exact",))
     logged: list[str] = []
     readme = tmp_path / "README.md"
     readme.write_text("intro\n<!-- djsm:learning -->\n<!-- /djsm:learning -->\nrest\n")
@@ -29,11 +29,14 @@ def test_regenerate_writes_the_page_from_runs_and_resumes(tmp_path: Path) -> Non
     for r in runs:
         assert f"{r['result']}" in text
     assert "## 1. The paper's method" in text and "11223344 FBLR" in text
-    assert f"| {canonical('retreat_closed_ban_goal_approach')} | P2 | ring |" in text, "the lost-state study has its table"
+    assert "| reflex_v2 | P2 | ring |" in text, "the reflex presets have their table"
+    controls = [r for r in runs if r["training"]["max_train_s"] == 0.01]
+    assert controls and all(r["result"] == "bad" for r in controls), "every untrained control is bad"
+    assert "untrained control" in text and "paper+exact" in text
     block = read_block(readme.read_text(), "learning")
     paper_good = sum(r["result"] == "good" for r in runs if r["variant"] == "paper" and r["target"] == "P2"
-                     and r["mode"] == "rl")
-    assert f"| P2 | ring | {paper_good}/1 " in block and readme.read_text().endswith("rest\n")
+                     and r["mode"] == "rl" and r["training"]["max_train_s"] != 0.01)
+    assert f"| P2 | ring | {paper_good}/1 (control 0/1" in block and readme.read_text().endswith("rest\n")
     for png in ("good_rate.png", "training.png", "ablation.png"):
         data = (tmp_path / "results" / png).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 1000

@@ -1,8 +1,8 @@
 """A run is a pure function of its spec: stored runs made again give the same knowledge
-base, training figures and verdict, whatever the variant's spelling when it was stored.
+base, training figures and verdicts, whatever the variant's spelling when it was stored.
 
-This holds the restructurings of the code to "no change of behaviour": the rows below
-were stored under the old long variant names and are run again under today's presets.
+This holds the restructurings of the code to "no change of behaviour": a change that
+alters a stored run must regenerate the store (``djsm results``) in the same change.
 """
 
 from __future__ import annotations
@@ -13,13 +13,12 @@ from pathlib import Path
 import pytest
 
 from host.experiment import RunSpec, run_experiment
-from host.presets import canonical
+from host.presets import canonical, parse_variant
 from host.results import RunStore, spec_key
 
 STORE = Path(__file__).resolve().parent.parent / "docs" / "results" / "runs.jsonl"
-#: (variant as stored, seed): paper good and bad, and the recommended preset.
-SAMPLE = (("paper", 4), ("paper", 3), ("forward_closed_strict_ban_goal_approach_analogy_recover_cases_untried_wide_"
-                                       "crossing_hold", 3))
+#: (variant, seed): paper twice, the recommended preset, and a reflex preset.
+SAMPLE = (("paper", 4), ("paper", 3), ("default", 3), ("reflex_v2", 2))
 TRAINING_KEYS = ("sim_seconds", "laps", "complete", "examples_pos", "examples_neg", "homes", "unknown_states",
                  "classified")
 
@@ -28,8 +27,9 @@ def _stored(variant: str, seed: int) -> tuple[dict, dict]:
     for line in STORE.read_text().splitlines():
         row = json.loads(line)
         spec = row["spec"]
-        if (spec["variant"], spec["seed"], spec["target"], spec["track"], spec["mode"]) == (variant, seed, "P2",
-                                                                                             "oval", "rl"):
+        if (canonical(spec["variant"]), spec["seed"], spec["target"], spec["track"], spec["mode"],
+                spec["max_train_s"]) == (canonical(variant), seed, "P2", "oval", "rl", 300.0) \
+                and "result_v1" in row["result"]:
             return spec, row["result"]
     raise AssertionError(f"no stored run of {variant} seed {seed}")
 
@@ -43,12 +43,8 @@ def test_a_stored_run_made_again_is_the_same(variant: str, seed: int) -> None:
         assert fresh[key] == stored[key], key
     for key in TRAINING_KEYS:
         assert fresh["training"][key] == stored["training"][key], key
-    if "result_v1" in stored:
-        assert (fresh["result"], fresh["result_v1"]) == (stored["result"], stored["result_v1"])
-        assert fresh["evaluation"]["starts"] == stored["evaluation"]["starts"]
-    else:  # stored before DESIGN section 5 changed: its verdict is today's result_v1
-        assert fresh["result_v1"] == stored["result"]
-        assert [s["v1"] for s in fresh["evaluation"]["starts"]] == stored["evaluation"]["starts"]
+    assert (fresh["result"], fresh["result_v1"]) == (stored["result"], stored["result_v1"])
+    assert fresh["evaluation"]["starts"] == stored["evaluation"]["starts"]
     assert fresh["variant"] == canonical(variant) and fresh["features"] == RunStore(STORE).get([spec])[0]["features"]
 
 
@@ -58,4 +54,7 @@ def test_the_store_finds_a_run_by_its_features_whatever_the_spelling() -> None:
     for spelling in ("jsm_v1", "paper+forward+closed+ban+goal", "analogy_v1-analogy-approach-strict"):
         assert spec_key(RunSpec(variant=spelling, seed=1, track="oval")) == spec_key(long)
     assert spec_key(RunSpec(variant="jsm_v1+strict", seed=1, track="oval")) != spec_key(long)
-    assert store.get([long]) and store.get([long])[0]["variant"] == "jsm_v1"
+    default = RunSpec(variant="default", seed=1, track="oval")
+    spelled = RunSpec(variant="paper+" + "+".join(parse_variant("default").names), seed=1, track="oval")
+    assert store.get([default]) and store.get([spelled]) == store.get([default])
+    assert store.get([default])[0]["variant"] == canonical("default")

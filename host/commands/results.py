@@ -8,7 +8,7 @@ from pathlib import Path
 
 from ..doc_blocks import read_block, read_text
 from ..outputs import Out, OutputPath
-from ..results import ABLATION, Plan, regenerate
+from ..results import Plan, ablation_variants, regenerate
 from .bench import machine
 
 NAME = "results"
@@ -21,7 +21,10 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seeds", type=int, default=100, help="seeds per target and track for sections 1 and 2")
     p.add_argument("--ablation-seeds", type=int, default=30, help="seeds per variant and target of the ablation")
     p.add_argument("--baseline-seeds", type=int, default=10, help="seeds per budget of the Q-learning comparison")
-    p.add_argument("--ablation", default=",".join(ABLATION), help="comma-separated variants for the ablation table")
+    p.add_argument("--ablation", default="",
+                   help="comma-separated variants for the ablation table (default: each feature of the default "
+                        f"preset alone from paper and dropped from it, {len(ablation_variants())} variants)")
+    p.add_argument("--teacher-seeds", type=int, default=10, help="seeds per variant and track in teacher mode")
     p.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
     p.add_argument("--no-run", action="store_true", help="write the page from the stored runs only")
     p.add_argument("--readme", metavar="FILE", action=OutputPath, kind=Out.EXISTING,
@@ -30,7 +33,7 @@ def register(p: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     plan = Plan(seeds=args.seeds, ablation_seeds=args.ablation_seeds, baseline_seeds=args.baseline_seeds,
-                ablation=tuple(v for v in args.ablation.split(",") if v))
+                teacher_seeds=args.teacher_seeds, ablation=tuple(v for v in args.ablation.split(",") if v))
     if args.readme:
         # A README without the block fails now, not after the sweeps.
         read_block(read_text(args.readme), "learning", args.readme)
