@@ -167,7 +167,7 @@ def firmware_link(where: str, flash: str | None = None,
                 link = Link(port)
                 if attach is not None:
                     attach(link)
-                link.request(HelloReq(), lambda m: isinstance(m, Hello), "HELLO")
+                link.ask(HelloReq(), Hello)
                 yield link
             finally:
                 port.close()
@@ -438,8 +438,7 @@ def evaluate_only(where: str = "subprocess", flash: str | None = None, track_nam
         raise UsageError(str(exc)) from exc
     wall0 = time.perf_counter()
     with firmware_link(where, flash, attach) as link:
-        hello = link.request(HelloReq(), lambda m: isinstance(m, Hello), "HELLO")
-        assert isinstance(hello, Hello)
+        hello = link.ask(HelloReq(), Hello)
         image = flasher.read_image(link, IMAGE_SIZE)
         try:
             config = FirmwareConfig.from_image(image)

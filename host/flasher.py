@@ -181,7 +181,7 @@ def _new_hello(link: Link, seen: list[Hello], new_crc: int) -> Hello:
             return hello
     msg = link.wait_for(lambda m: isinstance(m, Hello) and m.config_crc == new_crc, link.reply_timeout)
     if msg is None:
-        msg = link.request(HelloReq(), lambda m: isinstance(m, Hello), "HELLO")
+        msg = link.ask(HelloReq(), Hello)
     assert isinstance(msg, Hello)
     if msg.config_crc != new_crc:
         raise LinkError(
@@ -195,11 +195,6 @@ def read_image(link: Link, size: int) -> bytes:
     out = bytearray()
     while len(out) < size:
         offset, length = len(out), min(MAX_CFG_READ, size - len(out))
-        reply = link.request(
-            CfgRead(offset, length),
-            lambda m, o=offset: isinstance(m, CfgBytes) and m.offset == o,
-            "CFG_BYTES",
-        )
-        assert isinstance(reply, CfgBytes)
+        reply = link.ask(CfgRead(offset, length), CfgBytes, lambda m, o=offset: m.offset == o)
         out += reply.data
     return bytes(out)

@@ -90,8 +90,7 @@ def tables(kb: KnowledgeBase) -> tuple[tuple[int, ...], ...]:
 
 
 def status(link: Link) -> Telemetry:
-    reply = link.request(StatusReq(), lambda m: isinstance(m, Telemetry), "TELEMETRY")
-    assert isinstance(reply, Telemetry)
+    reply = link.ask(StatusReq(), Telemetry)
     return reply
 
 
@@ -303,6 +302,5 @@ def flash_copy(flash: str | Path) -> Iterator[Path]:
 
 
 def _hello(link: Link) -> Hello:
-    reply = link.request(HelloReq(), lambda m: isinstance(m, Hello), "HELLO")
-    assert isinstance(reply, Hello)
+    reply = link.ask(HelloReq(), Hello)
     return reply

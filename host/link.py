@@ -23,6 +23,8 @@ idempotent (docs/protocol.md).
 
 from __future__ import annotations
 
+from typing import TypeVar
+
 import dataclasses
 import time
 from collections.abc import Callable
@@ -47,6 +49,10 @@ COMMAND_MIN_TIMEOUT = 0.15
 MAX_TRIES = 1000
 #: A jump of the firmware's seq by more than this is a restart or a reordering, not loss.
 MAX_SEQ_GAP = 127
+
+
+#: A message type a reply is asked for.
+M = TypeVar("M", bound=Message)
 
 
 @dataclasses.dataclass
@@ -236,6 +242,17 @@ class Link:
             raise LinkError(f"no {what} from the firmware{detail} after {tries} tries {how} "
                             "(is it running and on this port?)")
         return reply
+
+    def ask(self, msg: Message, reply: type[M], where: Callable[[M], bool] | None = None, detail: str = "") -> M:
+        """Send ``msg`` and wait for a reply of type ``reply`` (that ``where`` accepts),
+        with the retries of :meth:`request`: pymavlink's ``recv_match(type=...)``."""
+
+        def match(m: Message) -> bool:
+            return isinstance(m, reply) and (where is None or where(m))
+
+        found = self.request(msg, match, reply.__name__.upper(), detail)
+        assert isinstance(found, reply)
+        return found
 
     def command(self, msg: Message) -> None:
         """Send a command answered by ACK/NACK; NackError on NACK, LinkError on silence.

@@ -104,12 +104,8 @@ def read_table(link: Link, table: KbTable) -> tuple[int, ...]:
     words: list[int] = []
     while True:
         index = len(words)
-        reply = link.request(
-            KbRead(table, index, MAX_KB_ITEMS),
-            lambda m: isinstance(m, KbItems) and m.table == table and m.index == index,
-            "KB_ITEMS",
-        )
-        assert isinstance(reply, KbItems)
+        reply = link.ask(KbRead(table, index, MAX_KB_ITEMS), KbItems,
+                         lambda m: m.table == table and m.index == index)
         words.extend(reply.words)
         if len(words) >= reply.total or not reply.words:
             return tuple(words)
@@ -241,8 +237,7 @@ class Session:
         self.last_drive = None
 
     def status(self) -> Telemetry:
-        reply = self.link.request(StatusReq(), lambda m: isinstance(m, Telemetry), "TELEMETRY")
-        assert isinstance(reply, Telemetry)
+        reply = self.link.ask(StatusReq(), Telemetry)
         return reply
 
     def read_table(self, table: KbTable) -> tuple[int, ...]:
@@ -276,9 +271,7 @@ class Session:
     def _recover(self, t_ms: int) -> None:
         """Bring a firmware that rebooted back to where the session had it."""
         sign = self._reboot_sign or "hello"
-        reply = self.link.request(HelloReq(), lambda m: isinstance(m, Hello), "HELLO",
-                                  f" for t_ms={t_ms} (it had rebooted)")
-        assert isinstance(reply, Hello)
+        reply = self.link.ask(HelloReq(), Hello, detail=f" for t_ms={t_ms} (it had rebooted)")
         self._reboot_sign = None  # that HELLO was asked for
         if self.config_crc is not None and reply.config_crc != self.config_crc:
             raise LinkError(

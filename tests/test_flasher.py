@@ -86,7 +86,7 @@ class Rig:
         self.link.drain()
 
     def crc(self) -> int:
-        hello = self.link.request(HelloReq(), lambda m: isinstance(m, Hello), "HELLO")
+        hello = self.link.ask(HelloReq(), Hello)
         return hello.config_crc  # type: ignore[attr-defined]
 
     def close(self) -> None:
@@ -167,7 +167,7 @@ def test_an_upload_that_cannot_get_through_gives_up_and_keeps_the_old_config(rig
     assert rig.port.count(MsgType.CFG_BEGIN) == 2
     assert rig.port.count(MsgType.CFG_COMMIT) == 0
     assert rig.crc() == crc_of(FirmwareConfig())
-    items = rig.link.request(KbRead(KbTable.POS_HYPOTHESES, 0, 8), lambda m: isinstance(m, KbItems), "KB_ITEMS")
+    items = rig.link.ask(KbRead(KbTable.POS_HYPOTHESES, 0, 8), KbItems)
     assert items.words == (0x101, 0x202)  # type: ignore[attr-defined]
 
 

@@ -31,7 +31,7 @@ def test_loop_returns_what_was_sent_and_counts_it(loop_link: Link) -> None:
 
 def test_request_gives_up_after_bounded_retries(loop_link: Link) -> None:
     with pytest.raises(LinkError, match="no PONG from the firmware after 3 tries"):
-        loop_link.request(Ping(7), lambda m: isinstance(m, Pong), "PONG")
+        loop_link.ask(Ping(7), Pong)
     s = loop_link.stats
     assert (s.timeouts, s.retries, s.frames_tx) == (3, 2, 3)
 

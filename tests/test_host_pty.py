@@ -24,7 +24,7 @@ def test_process_boots_answers_and_stops_cleanly(flash_path: Path) -> None:
         assert fw.hello is not None and fw.hello.ram_used <= fw.hello.ram_total == 2048
         assert fw.hello.config_crc == crc32(FirmwareConfig().to_image()[:-4])
         assert fw.pty is not None and fw.pty.device.startswith("/dev/pts/")
-        reply = link.request(Ping(42), lambda m: isinstance(m, Pong), "PONG")
+        reply = link.ask(Ping(42), Pong)
         assert reply == Pong(42)
     finally:
         code = fw.stop()
@@ -41,7 +41,7 @@ def test_killed_firmware_makes_the_host_give_up_not_hang(flash_path: Path) -> No
         fw.proc.wait(5)
         link.reply_timeout, link.retries = 0.1, 1
         with pytest.raises(LinkError, match="no PONG"):
-            link.request(Ping(1), lambda m: isinstance(m, Pong), "PONG")
+            link.ask(Ping(1), Pong)
     finally:
         fw.stop()
 

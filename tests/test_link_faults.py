@@ -39,7 +39,7 @@ def connect(device: str) -> tuple[Any, Link]:
     """The host's end on ``device``, once the firmware there answers."""
     port = open_port(device, timeout=0.002)
     link = Link(port, retries=39)  # the firmware process may still be starting
-    link.request(HelloReq(), lambda m: isinstance(m, Hello), "HELLO")
+    link.ask(HelloReq(), Hello)
     link.retries = 3  # from here on, the product's budget
     return port, link
 

@@ -110,7 +110,7 @@ def answer(link: Link, type_code: int, payload: bytes, seq: int) -> Message:
 
 
 def active_crc(link: Link) -> int:
-    hello = link.request(HelloReq(), lambda m: isinstance(m, Hello), "HELLO")
+    hello = link.ask(HelloReq(), Hello)
     return hello.config_crc  # type: ignore[attr-defined]
 
 

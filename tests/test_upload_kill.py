@@ -94,8 +94,7 @@ def test_killed_between_two_steps_keeps_what_was_committed(flash_path: Path, ste
         fw.stop()
 
     with FirmwareProcess(flash_path) as link:
-        hello = link.request(HelloReq(), lambda m: isinstance(m, Hello), "HELLO")
-        assert isinstance(hello, Hello)
+        hello = link.ask(HelloReq(), Hello)
         crc = hello.config_crc
         switched = step in ("commit acked", "kb save sent")
         if step == "commit sent":

@@ -338,9 +338,9 @@ def test_the_firmware_and_the_host_talk_through_it(tmp_path: Path) -> None:
         port = open_port(line.b, timeout=0.01)
         try:
             link = Link(port, retries=19)  # the firmware process may still be starting
-            hello = link.request(HelloReq(), lambda m: isinstance(m, Hello), "HELLO")
+            hello = link.ask(HelloReq(), Hello)
             assert isinstance(hello, Hello) and hello.proto_version == 1
-            assert link.request(Ping(77), lambda m: isinstance(m, Pong), "PONG") == Pong(77)
+            assert link.ask(Ping(77), Pong) == Pong(77)
         finally:
             port.close()
         report = line.stop()

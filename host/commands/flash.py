@@ -40,8 +40,7 @@ def main(args: argparse.Namespace) -> int:
     with open_session_log(args, NAME) as log:
         log.meta(file=args.file, port=args.port, image_size=len(image), config_crc=f"0x{new_crc:08X}")
         with firmware_link(args.port, attach=log.attach) as link:
-            old = link.request(HelloReq(), lambda m: isinstance(m, Hello), "HELLO")
-            assert isinstance(old, Hello)
+            old = link.ask(HelloReq(), Hello)
             if args.quiet:
                 hello = flasher.upload(link, config, chunk=args.chunk, stats=stats)
             else:
