@@ -31,7 +31,7 @@ from protocol.words import parse_word  # noqa: E402
 
 from .dashboard import DashboardState  # noqa: E402
 from .errors import LogError  # noqa: E402
-from .kb_table import format_kb  # noqa: E402
+from .kb_table import format_kb, format_run_kb  # noqa: E402
 from .log import LogData, read_log  # noqa: E402
 
 DPI = 150
@@ -177,13 +177,15 @@ def learning_figure(data: LogData, s: Series, out: Path) -> Path:
     top = max([1, *(max(row) for row in rows)])
     if s.unknown_s:
         ax.plot(s.unknown_s, [-0.04 * top] * len(s.unknown_s), "|", color="tab:grey", ms=8,
-                label=f"unknown state met ({len(s.unknown_s)})")
+                label=f"random draw after a decided tick ({len(s.unknown_s)})")
     for i, t in enumerate(s.home_s):
         ax.axvline(t, color="tab:red", lw=0.6, alpha=0.5, ls=":", label="HOME" if i == 0 else None)
-    _shade_phases(ax, s)
-    ax.set_xlim(0, max(s.end_s, 1e-3))
+    # Training gets the whole axis: the evaluation after it learns nothing, and on the
+    # session's axis it squeezed training into the first few percent.
+    training_end = next((t for phase, t in s.phases if phase == "evaluation"), s.end_s)
+    ax.set_xlim(0, max(training_end, 1e-3))
     ax.set_ylim(-0.08 * top, top * 1.1)
-    ax.set_xlabel("robot time of the session, s (evaluation shaded)")
+    ax.set_xlabel("robot time of training, s")
     ax.set_ylabel("count")
     ax.set_title(_title(data, "learning"))
     ax.legend(loc="center right", fontsize="small")
@@ -267,12 +269,10 @@ def summary_markdown(data: LogData, s: Series, images: list[Path]) -> str:
                         f"{t['examples_pos']} (+) / {t['examples_neg']} (-) examples, {t['homes']} homes"
                         f"{'' if t['complete'] else ' (stopped by the training budget, learning not complete)'}.")
         lines += [verdict, ""]
-        positive = [parse_word(w) for w in result["positive"]]
-        negative = [parse_word(w) for w in result["negative"]]
+        table = format_run_kb(result, with_result=False)
     else:
-        positive = [parse_word(w) for w in state.kb_pos]
-        negative = [parse_word(w) for w in state.kb_neg]
-    lines += ["Knowledge base as the paper prints it:", "", "```", format_kb(positive, negative), "```", ""]
+        table = format_kb([parse_word(w) for w in state.kb_pos], [parse_word(w) for w in state.kb_neg])
+    lines += ["Knowledge base as the paper prints it:", "", "```", table, "```", ""]
     for image in images:
         lines += [f"![{image.stem}]({image.name})", ""]
     link = state.link

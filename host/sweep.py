@@ -92,7 +92,14 @@ def summary_figure(runs: Sequence[dict[str, Any]], path: str | Path, title: str 
     for seed, r in zip(seeds, runs):
         train.annotate(str(r["training"]["homes"]), (seed, r["training"]["sim_seconds"]), ha="center",
                        va="bottom", fontsize="x-small")
-    train.set_ylabel("training, s\n(blue = complete)")
+    from matplotlib.patches import Patch
+
+    train.legend(handles=[Patch(color="tab:blue", label="learning complete (a lap without an unknown state)"),
+                          Patch(color="tab:grey", label="stopped by the training budget")],
+                 fontsize="x-small", loc="upper right", ncol=2)
+    # Headroom above the tallest bar: the legend must not hide the HOMEs written there.
+    train.set_ylim(0, 1.45 * max([1e-3, *(r["training"]["sim_seconds"] for r in runs)]))
+    train.set_ylabel("training, s")
     train.set_title("robot time of training; the number over a bar is its HOMEs", fontsize="medium")
     width = 0.4
     hyps.bar([s - width / 2 for s in seeds], [len(r["positive"]) for r in runs], width, color="tab:green",

@@ -10,7 +10,6 @@ from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
 
-from rich.console import Console
 
 from protocol import Drive
 from protocol.limits import DEFAULT_BAUD
@@ -139,7 +138,8 @@ def main(args: argparse.Namespace) -> int:
                                     before_upload=compare if args.port or flash_size is not None else None)
         log.event("result", result=result)
         print(format_run_kb(result))
-        Console().print(f"{summary_line(result)}; wall {result['timing']['wall_s']:.1f} s", highlight=False)
+        # Plain print: rich would wrap the line at 80 columns mid-phrase when not on a terminal.
+        print(f"{summary_line(result)}; wall {result['timing']['wall_s']:.1f} s")
         faults = faults_line(result)
         if faults:
             print(faults)  # one line, whatever the width: a log reader or a test greps for it
