@@ -1,11 +1,13 @@
 # The two commands of the README: `make run` and `make test`.
 # Both create the virtual environment on first use and install the project into it.
+# `make firmware` builds the C firmware for the ATmega328P and its simavr host
+# program (system packages: see .ci/run and docs/firmware-avr.md).
 PYTHON ?= python3
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test bench clean
+.PHONY: run test bench clean firmware
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -21,6 +23,40 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(VENV)/bin/djsm bench --json docs/bench.json --readme README.md
+
+# --- the real firmware ------------------------------------------------------------
+AVR_SRC_DIR := firmware_model/avr
+AVR_OUT     := build/avr
+AVR_MCU     := atmega328p
+AVR_F_CPU   := 16000000UL
+AVR_SRCS    := $(addprefix $(AVR_SRC_DIR)/,main.c board.c learner.c kb.c flash.c cfgimage.c frame.c uart.c)
+AVR_HDRS    := $(wildcard $(AVR_SRC_DIR)/*.h)
+AVR_CFLAGS  := -mmcu=$(AVR_MCU) -DF_CPU=$(AVR_F_CPU) -Os -std=c99 -Wall -Wextra -Werror \
+               -ffunction-sections -fdata-sections -I/usr/include/simavr
+# The .mmcu section tells simavr the part and clock; it is stripped from the HEX.
+AVR_LDFLAGS := -Wl,--gc-sections -Wl,--undefined=_mmcu,--section-start=.mmcu=0x910000
+SIMHOST_SRC := $(AVR_SRC_DIR)/simhost/djsm_simavr.c
+
+firmware: $(AVR_OUT)/djsm.elf $(AVR_OUT)/djsm.hex $(AVR_OUT)/djsm-simavr $(AVR_OUT)/stack.json
+	@$(AVR_SRC_DIR)/check_size.sh $(AVR_OUT)/djsm.elf $(AVR_OUT)/stack.json
+
+$(AVR_OUT)/djsm.elf: $(AVR_SRCS) $(AVR_HDRS)
+	@mkdir -p $(AVR_OUT)
+	avr-gcc $(AVR_CFLAGS) -o $@ $(AVR_SRCS) $(AVR_LDFLAGS)
+
+$(AVR_OUT)/djsm.hex: $(AVR_OUT)/djsm.elf
+	avr-objcopy -R .mmcu -R .eeprom -O ihex $< $@
+
+$(AVR_OUT)/djsm-simavr: $(SIMHOST_SRC)
+	@mkdir -p $(AVR_OUT)
+	gcc -O2 -std=gnu99 -Wall -Wextra -Werror -o $@ $< $$(pkg-config --cflags --libs simavr) -lelf
+
+# The deepest stack over a recorded workload that runs every handler (stack_workload.bin,
+# made by gen_workload.py from the model): measured, not estimated.
+$(AVR_OUT)/stack.json: $(AVR_OUT)/djsm.elf $(AVR_OUT)/djsm-simavr $(AVR_SRC_DIR)/stack_workload.bin
+	$(AVR_OUT)/djsm-simavr --replay $(AVR_SRC_DIR)/stack_workload.bin --flash $(AVR_OUT)/stack.flash \
+	    --stats $@ $(AVR_OUT)/djsm.elf
+	@rm -f $(AVR_OUT)/stack.flash
 
 clean:
 	rm -rf $(VENV) build *.egg-info

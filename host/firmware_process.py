@@ -2,8 +2,10 @@
 
 Both give a :class:`~host.link.Link` that has already seen the firmware's HELLO.
 The subprocess is ``python -m firmware_model --port <pty> --flash <file>``, exactly
-as a user would start it; the in-process board goes through ``firmware_model.boot``,
-the package's one public entry point, on an in-memory port.
+as a user would start it, or any other firmware that takes a port and a flash file
+(``command``: the C firmware in simavr, :mod:`host.avr`); the in-process board goes
+through ``firmware_model.boot``, the package's one public entry point, on an
+in-memory port.
 """
 
 from __future__ import annotations
@@ -25,6 +27,14 @@ from .transports.pty import PtyPort
 
 BOOT_TIMEOUT_S = 20.0
 
+#: The command line of a firmware process: (serial device, flash file) -> argv.
+Command = Callable[[str, str], list[str]]
+
+
+def model_command(device: str, flash: str, python: str = sys.executable) -> list[str]:
+    """``python -m firmware_model``: the firmware model as its own process."""
+    return [python, "-m", "firmware_model", "--port", device, "--flash", flash]
+
 
 def wait_hello(link: Link, timeout: float) -> Hello:
     msg = link.wait_for(lambda m: isinstance(m, Hello), timeout)
@@ -35,26 +45,40 @@ def wait_hello(link: Link, timeout: float) -> Hello:
 
 
 class FirmwareProcess:
-    """The firmware model as a separate process on the slave side of a new pty."""
+    """A firmware as a separate process on the slave side of a new pty: the model, or
+    whatever ``command`` starts on that device and flash file."""
 
     def __init__(self, flash_path: str | Path, python: str = sys.executable,
-                 attach: Callable[[Link], None] | None = None) -> None:
+                 attach: Callable[[Link], None] | None = None, command: Command | None = None) -> None:
         self.flash_path = str(flash_path)
         self.attach = attach
         self.python = python
+        self.command = command
         self.pty: PtyPort | None = None
         self.proc: subprocess.Popen[bytes] | None = None
         self.link: Link | None = None
         self.hello: Hello | None = None
 
+    def pty_device(self) -> str:
+        """The slave side of this process's pty (made on first use)."""
+        if self.pty is None:
+            self.pty = PtyPort()
+        return self.pty.device
+
     def start(self) -> Link:
-        self.pty = PtyPort()
-        cmd = [self.python, "-m", "firmware_model", "--port", self.pty.device, "--flash", self.flash_path]
+        device = self.pty_device()
         try:
+            if self.command is not None:
+                cmd = self.command(device, self.flash_path)
+            else:
+                cmd = model_command(device, self.flash_path, self.python)
             self.proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stderr=subprocess.PIPE)
-        except OSError as exc:
-            self.pty.close()
+        except (OSError, FirmwareProcessError) as exc:
+            self.stop()
+            if isinstance(exc, FirmwareProcessError):
+                raise
             raise FirmwareProcessError(f"cannot start the firmware process: {exc}") from exc
+        assert self.pty is not None
         self.link = Link(self.pty)
         if self.attach is not None:
             self.attach(self.link)

@@ -1,4 +1,12 @@
-"""Shared fixtures: every test is checked for leaked child processes and ptys."""
+"""Shared fixtures: every test is checked for leaked child processes and ptys, and the
+suites that talk to a firmware process run against every backend of it.
+
+A backend is how the firmware runs as its own process on a serial device: ``model``
+(``python -m firmware_model``) or ``avr`` (the C firmware for the ATmega328P in
+simavr, :mod:`host.avr`).  Tests that take ``firmware_command`` run once per backend,
+one contract over every implementation; the AVR runs are skipped, with one line
+saying why, where its toolchain is missing.
+"""
 
 from __future__ import annotations
 
@@ -7,6 +15,53 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+
+from host import avr
+from host.errors import FirmwareProcessError
+from host.firmware_process import Command
+
+BACKENDS = ("model", "avr")
+_avr_state: dict[str, str | None] = {}
+
+
+def avr_unavailable() -> str | None:
+    """Why the AVR backend cannot run here (None: it is built and ready), checked once."""
+    if "why" not in _avr_state:
+        missing = avr.toolchain_missing()
+        if missing:
+            _avr_state["why"] = f"AVR firmware tests skipped: {missing} not installed; {avr.INSTALL_HINT}"
+        else:
+            try:
+                avr.build()
+                _avr_state["why"] = None
+            except FirmwareProcessError as exc:
+                _avr_state["why"] = f"AVR firmware tests skipped: {exc}"
+    return _avr_state["why"]
+
+
+def pytest_report_header(config: pytest.Config) -> str:
+    return f"AVR backend: {avr.toolchain_missing() and 'toolchain missing' or 'toolchain present'}"
+
+
+@pytest.fixture(scope="session")
+def avr_built() -> None:
+    """The AVR firmware and its simavr host program, built by `make firmware` once."""
+    why = avr_unavailable()
+    if why:
+        pytest.skip(why)
+
+
+@pytest.fixture(params=BACKENDS)
+def backend(request: pytest.FixtureRequest) -> str:
+    if request.param == "avr":
+        request.getfixturevalue("avr_built")
+    return str(request.param)
+
+
+@pytest.fixture
+def firmware_command(backend: str) -> Command | None:
+    """What FirmwareProcess starts for this backend (None: the model, its default)."""
+    return avr.command if backend == "avr" else None
 
 
 def _children() -> set[int]:

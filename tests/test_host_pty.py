@@ -10,15 +10,15 @@ import pytest
 
 from host.errors import LinkError
 from host.experiment import RunSpec, run_experiment
-from host.firmware_process import FirmwareProcess
+from host.firmware_process import Command, FirmwareProcess
 from protocol import FirmwareConfig, KbTable, Mode, Ping, Pong, crc32
 from host.session import Session
 
 RING = str(Path(__file__).parent / "data" / "ring.json")
 
 
-def test_process_boots_answers_and_stops_cleanly(flash_path: Path) -> None:
-    fw = FirmwareProcess(flash_path)
+def test_process_boots_answers_and_stops_cleanly(flash_path: Path, firmware_command: Command | None) -> None:
+    fw = FirmwareProcess(flash_path, command=firmware_command)
     link = fw.start()
     try:
         assert fw.hello is not None and fw.hello.ram_used <= fw.hello.ram_total == 2048
@@ -32,8 +32,9 @@ def test_process_boots_answers_and_stops_cleanly(flash_path: Path) -> None:
     assert flash_path.stat().st_size == 1024
 
 
-def test_killed_firmware_makes_the_host_give_up_not_hang(flash_path: Path) -> None:
-    fw = FirmwareProcess(flash_path)
+def test_killed_firmware_makes_the_host_give_up_not_hang(flash_path: Path,
+                                                         firmware_command: Command | None) -> None:
+    fw = FirmwareProcess(flash_path, command=firmware_command)
     link = fw.start()
     try:
         assert fw.proc is not None
@@ -58,11 +59,11 @@ def test_pty_run_equals_in_process_run() -> None:
     assert over_pty["link"]["crc_errors"] == 0
 
 
-def test_kb_read_over_pty_matches_training_events(flash_path: Path) -> None:
+def test_kb_read_over_pty_matches_training_events(flash_path: Path, firmware_command: Command | None) -> None:
     from sim import LineWorld, load_track
 
     track = load_track(RING)
-    with FirmwareProcess(flash_path) as link:
+    with FirmwareProcess(flash_path, command=firmware_command) as link:
         session = Session(link, LineWorld(track), track)
         session.set_mode(Mode.LEARN_RL)
         obs = session.world.reset(seed=3)

@@ -1,0 +1,81 @@
+"""Write ``stack_workload.bin``: a host->firmware byte stream that runs every handler.
+
+``make firmware`` replays it into the AVR firmware (``djsm-simavr --replay``) to
+measure the deepest stack, so the RAM check of the build is a measurement.  The
+stream is what the host sends in real sessions with the model (recorded from its
+link), plus frames the host never sends: every NACK case, garbage, the deepest
+target expression a config can hold.  Run from the repository root::
+
+    python firmware_model/avr/gen_workload.py firmware_model/avr/stack_workload.bin
+
+A test checks that the committed file is this script's output.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import struct
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+
+from host.experiment import RunSpec, run_experiment  # noqa: E402
+from host.link import Link  # noqa: E402
+from protocol import (  # noqa: E402
+    CfgBegin, CfgCommit, CfgData, CfgRead, FirmwareConfig, Frame, KbRead, KbSave, KbTable, KbWrite, Message,
+    MsgType, SetMode, crc32, encode_frame, encode_message,
+)
+from protocol.words import make_word, sensor_vector  # noqa: E402
+
+RING = str(Path(__file__).resolve().parents[2] / "tests" / "data" / "ring.json")
+#: The deepest nesting a 40-character target can have.
+DEEP_TARGET = "(" * 17 + "NOT P2" + ")" * 17
+
+
+def _recorded_runs() -> bytes:
+    """The host's frames of two short runs (default preset by reinforcement, paper by teacher)."""
+    out = bytearray()
+
+    def attach(link: Link) -> None:
+        def tap(direction: str, frame: Frame, msg: Message | None) -> None:
+            if direction == "tx":
+                out.extend(encode_frame(frame.type, frame.seq, frame.payload))
+        link.taps.append(tap)
+
+    base = RunSpec(seed=3, track=RING, max_train_s=15.0)
+    run_experiment(base, where="inprocess", attach=attach)
+    run_experiment(dataclasses.replace(base, variant="paper", mode="teacher", max_train_s=5.0),
+                   where="inprocess", attach=attach)
+    return bytes(out)
+
+
+def _upload(config: FirmwareConfig, seq: int) -> bytes:
+    image = config.to_image()
+    msgs: list[Message] = [CfgBegin(len(image), crc32(image))]
+    msgs += [CfgData(off, image[off:off + 64]) for off in range(0, len(image), 64)]
+    msgs.append(CfgCommit())
+    return b"".join(encode_message(m, seq + i) for i, m in enumerate(msgs))
+
+
+def _edges() -> bytes:
+    """Frames that take the firmware's rarer paths: bad ones, full tables, deep parsing."""
+    out = bytearray()
+    out += b"\x00\x00garbage\x00" + b"\x01" * 300 + b"\x00"
+    out += encode_frame(0x7F, 1, b"abc") + encode_frame(MsgType.SET_MODE, 2, b"\x01\x02")
+    out += encode_frame(MsgType.SENSORS, 3, struct.pack("<I4H", 1, 2000, 0, 0, 0))
+    out += encode_message(CfgRead(0, 200), 4) + encode_message(KbRead(KbTable.POS_EXAMPLES, 0, 64), 5)
+    out += _upload(FirmwareConfig(target=DEEP_TARGET, capacity=(8, 8, 8, 8)), 10)
+    words = [make_word(sensor_vector([(i >> k) & 1 == 1 for k in range(4)]), 1 + (i >> 4) % 4) for i in range(64)]
+    out += encode_message(KbWrite(KbTable.POS_EXAMPLES, tuple(words[:32])), 20)
+    out += encode_message(KbWrite(KbTable.NEG_EXAMPLES, tuple(words[32:])), 21)
+    out += encode_message(KbSave(), 22) + encode_message(SetMode(0), 23)
+    return bytes(out)
+
+
+def workload() -> bytes:
+    return _edges() + _recorded_runs()
+
+
+if __name__ == "__main__":
+    Path(sys.argv[1]).write_bytes(workload())

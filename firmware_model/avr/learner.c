@@ -1,0 +1,588 @@
+/* The DJSM runtime, statement for statement the model's Learner: the same
+ * xorshift32 draws in the same places, the same tables in the same order, so the
+ * same frames give the same DRIVE, EVENT and HOME frames. */
+#include "avr_config.h"
+#include "kb.h"
+#include "learner.h"
+
+learner_public_t learner;
+
+/* Everything else of the learner: 16 bytes in the model's memory map, a little more
+ * here since a "no value" is a flag beside the value rather than -1. */
+static struct {
+    const config_t *cfg;
+    uint32_t features;
+    uint32_t rng;
+    uint8_t seen;              /* sensor k sees the line: bit k-1 (hysteresis state) */
+    bool approaching;
+    bool waiting_home;
+    bool lost_valid;           /* lost_t0 holds a time (the model's NONE otherwise) */
+    uint32_t lost_t0;
+    uint8_t line_side;
+    uint8_t last_seen;
+    int16_t hold_s;            /* -1: no pending example */
+    uint8_t hold_action;
+    uint8_t hold_source;
+    uint32_t hold_t0;
+} st;
+
+#define LINE_LOST   0xAA       /* every sensor "does not see": 10 10 10 10 */
+#define SEEN_BITS   0x0F
+#define SIDE_HELD   0x10
+#define GREW_L      0x20
+#define GREW_R      0x40
+
+static inline bool on(uint32_t feature) { return (st.features & feature) != 0; }
+
+/* Time comparisons as the model's unbounded integers: a clock that went back
+ * counts as a negative age. */
+static bool age_below(uint32_t t, uint32_t t0, uint16_t limit)
+{
+    return t < t0 || t - t0 < limit;
+}
+
+static uint32_t rng_next(void)
+{
+    uint32_t x = st.rng;
+    x ^= x << 13;
+    x ^= x >> 17;
+    x ^= x << 5;
+    st.rng = x;
+    return x;
+}
+
+static uint8_t rng_below(uint8_t n)
+{
+    return (uint8_t)(rng_next() % n);
+}
+
+static uint8_t popcount8(uint8_t x)
+{
+    uint8_t n = 0;
+    for (; x; x &= (uint8_t)(x - 1))
+        n++;
+    return n;
+}
+
+/* One-hot C bit of action 1..4 (F B L R = 8 4 2 1) and back. */
+static inline uint8_t action_bit(uint8_t a) { return (uint8_t)(1u << (4 - a)); }
+
+static uint8_t word_action(uint16_t w)
+{
+    switch (w & WORD_C_MASK) {
+    case 8: return ACT_F;
+    case 4: return ACT_B;
+    case 2: return ACT_L;
+    case 1: return ACT_R;
+    default: return 0;
+    }
+}
+
+static inline uint16_t make_word(uint8_t s, uint8_t action)
+{
+    return (uint16_t)((uint16_t)s << 4) | action_bit(action);
+}
+
+/* Bit k-1 set when sensor k sees: S has sensor k's "sees" bit at 1 << (8 - 2k). */
+static uint8_t seen_mask(uint8_t s)
+{
+    return (uint8_t)(((s >> 6) & 1) | ((s >> 3) & 2) | (s & 4) | ((s << 3) & 8));
+}
+
+static bool target(uint8_t s)
+{
+    return (st.cfg->target_table >> seen_mask(s)) & 1;
+}
+
+static uint8_t other(uint8_t side)
+{
+    return side == ACT_R ? ACT_L : ACT_R;
+}
+
+static uint8_t bit_length(uint8_t x)
+{
+    uint8_t n = 0;
+    for (; x; x >>= 1)
+        n++;
+    return n;
+}
+
+static uint8_t grown_side(uint8_t before, uint8_t seen)
+{
+    uint8_t fresh = seen & (uint8_t)~before;
+    if (fresh < (uint8_t)(before & (uint8_t)-before))
+        return ACT_L;  /* bit k-1 is sensor k, and sensor 1 is leftmost */
+    if ((fresh & (uint8_t)((1u << bit_length(before)) - 1)) == 0)
+        return ACT_R;
+    return 0;
+}
+
+static uint8_t side_of(uint8_t seen)
+{
+    uint8_t outer = seen & 0x9, inner = seen & 0x6;
+    if (outer == 0x1 || outer == 0x8)
+        return outer == 0x1 ? ACT_L : ACT_R;
+    if (inner == 0x2 || inner == 0x4)
+        return inner == 0x2 ? ACT_L : ACT_R;
+    return 0;
+}
+
+static uint8_t sensors_update(const uint16_t adc[4])
+{
+    uint8_t s = 0;
+    for (uint8_t k = 0; k < 4; k++) {
+        uint8_t bit = (uint8_t)(1u << k);
+        if (adc[k] > st.cfg->threshold_on[k])
+            st.seen |= bit;
+        else if (adc[k] < st.cfg->threshold_off[k])
+            st.seen &= (uint8_t)~bit;
+        /* sensor k+1 owns bits 7-2k (does not see) and 6-2k (sees) */
+        s |= (uint8_t)(((st.seen & bit) ? 1u : 2u) << (6 - 2 * k));
+    }
+    return s;
+}
+
+static void clear_hold(void)
+{
+    st.hold_s = -1;
+    st.hold_action = 0;
+    st.hold_t0 = 0;
+    st.hold_source = SRC_RANDOM;
+}
+
+void learner_init(const config_t *cfg)
+{
+    st.cfg = cfg;
+    st.features = cfg->features;
+    st.rng = cfg->seed ? cfg->seed : ZERO_SEED_REPLACEMENT;
+    st.seen = 0;
+    st.last_seen = 0;
+    st.line_side = ACT_R;
+    learner.mode = cfg->boot_mode;
+    st.approaching = on(FEAT_APPROACH) && learner.mode == MODE_LEARN_RL;
+    st.lost_valid = false;
+    st.lost_t0 = 0;
+    learner.unknown_states = 0;
+    learner.homes = 0;
+    learner.t_ms = 0;
+    clear_hold();
+    st.waiting_home = false;
+}
+
+void learner_set_mode(uint8_t mode, uint32_t t_ms)
+{
+    learner.mode = mode;
+    clear_hold();
+    st.approaching = on(FEAT_APPROACH) && mode == MODE_LEARN_RL;
+    st.lost_valid = false;
+    st.line_side = ACT_R;  /* each start of work mode knows only what it sees */
+    st.last_seen = 0;
+    st.waiting_home = false;
+    emit_event(t_ms, EV_MODE, 0, mode, 0);
+}
+
+void learner_homed(void)
+{
+    st.waiting_home = false;
+    clear_hold();
+    st.approaching = on(FEAT_APPROACH);
+    st.lost_valid = false;
+    st.last_seen = 0;
+}
+
+static decision_t drive(uint8_t action, uint8_t source)
+{
+    decision_t d = {action, source};
+    return d;
+}
+
+/* --- DJSM ------------------------------------------------------------------------ */
+
+static uint8_t decide(uint8_t s)
+{
+    const table_t *hyps = kb_hypotheses(SIGN_POS);
+    uint8_t policy = st.cfg->conflict;
+    uint16_t best_word = 0;
+    uint8_t best_rank = 0;
+    uint8_t votes[5] = {0, 0, 0, 0, 0};
+    uint8_t embedded_n = 0;
+    uint8_t first_action = 0;
+    for (uint16_t i = 0; i < hyps->count; i++) {
+        uint16_t h = hyps->w[i];
+        uint8_t hs = WORD_S(h);
+        if ((hs & s) != hs)
+            continue;
+        if (policy == CONFLICT_FIRST)
+            return word_action(h);
+        if (policy == CONFLICT_SPECIFIC) {
+            uint8_t rank = popcount8(hs);
+            if (rank > best_rank) {
+                best_rank = rank;
+                best_word = h;
+            }
+        } else if (policy == CONFLICT_VOTE) {
+            uint8_t a = word_action(h);
+            if (votes[a] < 0xFF)
+                votes[a]++;
+            if (!best_word)
+                best_word = h;
+            embedded_n++;
+        } else {
+            if (!embedded_n)
+                first_action = word_action(h);
+            embedded_n++;
+        }
+    }
+    if (policy == CONFLICT_VOTE && embedded_n) {
+        /* The action with most votes; ties to the oldest hypothesis that has it. */
+        uint8_t top = 0;
+        for (uint8_t a = 0; a < 5; a++)
+            if (votes[a] > top)
+                top = votes[a];
+        for (uint16_t i = 0; i < hyps->count; i++) {
+            uint16_t h = hyps->w[i];
+            uint8_t hs = WORD_S(h);
+            if ((hs & s) == hs && votes[word_action(h)] == top)
+                return word_action(h);
+        }
+    }
+    if (policy == CONFLICT_RANDOM && embedded_n) {
+        uint8_t pick = rng_below(embedded_n);
+        (void)first_action;
+        for (uint16_t i = 0; i < hyps->count; i++) {
+            uint16_t h = hyps->w[i];
+            uint8_t hs = WORD_S(h);
+            if ((hs & s) == hs && pick-- == 0)
+                return word_action(h);
+        }
+    }
+    return best_word ? word_action(best_word) : 0;
+}
+
+/* C bits of the examples of `sign` stored for exactly S. */
+static uint8_t exact_bits(uint8_t sign, uint8_t s)
+{
+    const table_t *ex = kb_examples(sign);
+    uint8_t bits = 0;
+    for (uint16_t i = 0; i < ex->count; i++)
+        if (WORD_S(ex->w[i]) == s)
+            bits |= (uint8_t)(ex->w[i] & WORD_C_MASK);
+    return bits;
+}
+
+/* C bits of the embedded (-)hypotheses: actions that led nowhere before. */
+static uint8_t invalid_bits(uint8_t s)
+{
+    const table_t *neg = kb_hypotheses(SIGN_NEG);
+    uint8_t bits = 0;
+    for (uint16_t i = 0; i < neg->count; i++) {
+        uint16_t h = neg->w[i];
+        uint8_t hs = WORD_S(h);
+        if ((hs & s) == hs)
+            bits |= (uint8_t)(h & WORD_C_MASK);
+    }
+    if (on(FEAT_NEGCASES))
+        bits |= exact_bits(SIGN_NEG, s);
+    return bits;
+}
+
+static const uint8_t ALL_MOVES[4] = {ACT_F, ACT_B, ACT_L, ACT_R};
+static const uint8_t FORWARD_MOVES[3] = {ACT_F, ACT_L, ACT_R};
+
+static const uint8_t *moves(uint8_t *n)
+{
+    if (on(FEAT_FORWARD)) {
+        *n = 3;
+        return FORWARD_MOVES;
+    }
+    *n = 4;
+    return ALL_MOVES;
+}
+
+static uint8_t nearest_in(const table_t *words, uint8_t s, uint8_t invalid)
+{
+    uint8_t best_action = 0, best_distance = 99;
+    for (uint16_t i = 0; i < words->count; i++) {
+        uint16_t h = words->w[i];
+        uint8_t action = word_action(h);
+        /* action_bit(0) is undefined in the model (it raises); a stored word always has one. */
+        if (invalid & action_bit(action))
+            continue;
+        uint8_t distance = popcount8(WORD_S(h) & (uint8_t)~s);
+        if (distance < best_distance) {
+            best_distance = distance;
+            best_action = action;
+        }
+    }
+    return best_action;
+}
+
+static uint8_t nearest(uint8_t s)
+{
+    uint8_t invalid = invalid_bits(s), n;
+    const uint8_t *mv = moves(&n);
+    bool all = true;
+    for (uint8_t i = 0; i < n; i++)
+        if (!(invalid & action_bit(mv[i])))
+            all = false;
+    if (all)
+        invalid = 0;  /* (-)knowledge that rules out everything says nothing here */
+    uint8_t action = nearest_in(kb_hypotheses(SIGN_POS), s, invalid);
+    if (!action && on(FEAT_CASES))
+        action = nearest_in(kb_examples(SIGN_POS), s, invalid);
+    return action;
+}
+
+static uint8_t draw(uint8_t s)
+{
+    uint8_t n;
+    const uint8_t *mv = moves(&n);
+    if (s == LINE_LOST && on(FEAT_RETREAT)) {
+        mv = ALL_MOVES;
+        n = 4;
+    }
+    uint8_t pick[4], k = 0;
+    if (on(FEAT_UNTRIED) && learner.mode == MODE_LEARN_RL) {
+        uint8_t tried = exact_bits(SIGN_POS, s) | exact_bits(SIGN_NEG, s);
+        for (uint8_t i = 0; i < n; i++)
+            if (!(tried & action_bit(mv[i])))
+                pick[k++] = mv[i];
+        if (k)
+            return pick[rng_below(k)];
+    }
+    uint8_t invalid = invalid_bits(s);
+    k = 0;
+    for (uint8_t i = 0; i < n; i++)
+        if (!(invalid & action_bit(mv[i])))
+            pick[k++] = mv[i];
+    if (!k) {
+        for (uint8_t i = 0; i < n; i++)
+            pick[i] = mv[i];
+        k = n;
+    }
+    if (on(FEAT_EAGER) && target(s))
+        for (uint8_t i = 0; i < k; i++)
+            if (pick[i] == ACT_F)
+                return ACT_F;
+    return pick[rng_below(k)];
+}
+
+static void store(uint8_t sign, uint16_t word, uint8_t rule, uint32_t t_ms, bool report_duplicate)
+{
+    add_result_t r = kb_add_example(sign, word);
+    if (r.duplicate && !report_duplicate)
+        return;
+    emit_event(t_ms, r.duplicate ? EV_DUPLICATE : EV_EXAMPLE, sign, rule, word);
+}
+
+void on_hypothesis(uint8_t sign, uint16_t word)
+{
+    emit_event(learner.t_ms, EV_HYPOTHESIS, sign, 0, word);
+}
+
+void on_retract(uint8_t sign, uint16_t word)
+{
+    emit_event(learner.t_ms, EV_RETRACTED, sign, 0, word);
+}
+
+/* Rules 1-4: S changed from s0 to s1 while `action` was held. */
+static void classify(uint8_t s0, uint8_t action, uint8_t s1, uint32_t t_ms)
+{
+    bool t0 = target(s0), t1 = target(s1);
+    uint8_t rule, sign;
+    if (!t0) {
+        rule = t1 ? 2 : 1;
+        sign = t1 ? SIGN_POS : SIGN_NEG;
+    } else {
+        rule = t1 ? 4 : 3;
+        sign = (t1 || !on(FEAT_STRICT)) ? SIGN_POS : SIGN_NEG;
+    }
+    store(sign, make_word(s0, action), rule, t_ms, true);
+}
+
+static decision_t send_home(uint32_t t_ms)
+{
+    st.waiting_home = true;
+    learner.homes++;
+    emit_home(t_ms);
+    return drive(ACT_STOP, SRC_WAITING_HOME);
+}
+
+static decision_t rule5(uint32_t t_ms)
+{
+    store(SIGN_NEG, make_word((uint8_t)st.hold_s, st.hold_action), 5, t_ms, true);
+    clear_hold();
+    return send_home(t_ms);
+}
+
+/* Variant patient: a draw that left one off-target state for another is still on its way. */
+static bool on_the_way(uint8_t s, bool random_hold)
+{
+    return on(FEAT_PATIENT) && random_hold && !target(s) && !target((uint8_t)st.hold_s);
+}
+
+/* Variant crossing_hold: true when a crossing segment decides the side now. */
+static bool crossed_held(uint8_t seen, bool lost_valid, uint32_t lost_t0)
+{
+    uint8_t before = st.last_seen & SEEN_BITS, flags = st.last_seen & (uint8_t)~SEEN_BITS;
+    if (lost_valid && learner.t_ms >= lost_t0 && learner.t_ms - lost_t0 > CROSSING_GAP_MS)
+        before = 0;
+    if (flags & SIDE_HELD) {
+        /* Leaving the segment, the row sweeps off it towards the side it came from:
+         * those patterns say nothing until one puts the line on the held side. */
+        if (popcount8(seen) > 2 || side_of(seen) == other(st.line_side)) {
+            st.last_seen = seen | SIDE_HELD;
+            return true;
+        }
+        flags = 0;
+    }
+    st.last_seen = seen;
+    bool narrow = before != 0 && popcount8(before) <= 2;
+    if (seen == 0x0F && (narrow || flags)) {
+        if (flags) {
+            st.line_side = (flags & GREW_L) ? ACT_L : ACT_R;
+        } else {
+            uint8_t side = side_of(before);
+            st.line_side = other(side ? side : st.line_side);
+        }
+        st.last_seen = seen | SIDE_HELD;
+        return true;
+    }
+    if (narrow && popcount8(seen) == 3) {
+        /* The row met the segment tilted: the side the line grew on is the segment's. */
+        uint8_t grown = grown_side(before, seen);
+        if (grown)
+            st.last_seen = seen | (grown == ACT_L ? GREW_L : GREW_R);
+    }
+    return false;
+}
+
+/* Variant recover: remember on which side of the robot the line is. */
+static void note_side(uint8_t s)
+{
+    bool lost_valid = st.lost_valid;
+    uint32_t lost_t0 = st.lost_t0;
+    st.lost_valid = false;
+    uint8_t seen = seen_mask(s);
+    if (on(FEAT_HOLD)) {
+        if (crossed_held(seen, lost_valid, lost_t0))
+            return;
+    } else if (on(FEAT_CROSSING)) {
+        uint8_t before = st.last_seen;
+        st.last_seen = seen;
+        if (seen == 0x0F && before && popcount8(before) <= 2) {
+            st.line_side = other(st.line_side);
+            return;
+        }
+    }
+    if (on(FEAT_WIDE) && (seen & (uint8_t)(seen - 1)) == 0)
+        return;  /* one sensor alone may be the edge of a line the row has crossed */
+    uint8_t side = side_of(seen);
+    if (side)
+        st.line_side = side;
+}
+
+static decision_t recover(uint32_t t_ms, bool learning)
+{
+    if (!st.lost_valid) {
+        st.lost_valid = true;
+        st.lost_t0 = t_ms;
+    } else if (learning && !age_below(t_ms, st.lost_t0, st.cfg->timeout_ms)) {
+        st.lost_valid = false;  /* the turn did not find the line: nothing is learned of it */
+        return send_home(t_ms);
+    }
+    return drive(st.line_side, SRC_RANDOM);
+}
+
+static void hold(uint8_t s, uint8_t action, uint32_t t_ms, uint8_t source)
+{
+    st.hold_s = s;
+    st.hold_action = action;
+    st.hold_t0 = t_ms;
+    st.hold_source = source;
+}
+
+decision_t learner_on_sensors(uint32_t t_ms, const uint16_t adc[4])
+{
+    learner.t_ms = t_ms;
+    uint8_t s = sensors_update(adc);
+    uint8_t mode = learner.mode;
+    uint16_t timeout = st.cfg->timeout_ms;
+    if (mode == MODE_IDLE || mode == MODE_LEARN_TEACHER)
+        return drive(ACT_STOP, SRC_IDLE);
+    if (st.waiting_home)
+        return drive(ACT_STOP, SRC_WAITING_HOME);
+    bool learning = mode == MODE_LEARN_RL;
+    if (on(FEAT_RECOVER) && s != LINE_LOST)
+        note_side(s);
+    else if (on(FEAT_HOLD))
+        st.last_seen &= SEEN_BITS;  /* a hold ends with the line lost; the last pattern stays */
+    else if (on(FEAT_CROSSING))
+        st.last_seen = 0;
+    if (learning && st.approaching) {
+        if (!st.lost_valid) {
+            st.lost_valid = true;
+            st.lost_t0 = t_ms;
+        }
+        if (s == LINE_LOST && age_below(t_ms, st.lost_t0, timeout))
+            return drive(ACT_F, SRC_RANDOM);
+        st.approaching = false;  /* the line is in sight (or F did not find it): learning starts */
+        st.lost_valid = false;
+    }
+    if (st.hold_s >= 0) {
+        bool random_hold = st.hold_source == SRC_RANDOM;
+        bool judged = learning && (random_hold || on(FEAT_CLOSED));
+        if (s != st.hold_s && on_the_way(s, random_hold)) {
+            if (age_below(t_ms, st.hold_t0, timeout))
+                return drive(st.hold_action, SRC_RANDOM);
+            if (judged)
+                return rule5(t_ms);  /* the timeout ran out on the way to the target */
+            clear_hold();
+        } else if (s != st.hold_s) {
+            if (judged)
+                classify((uint8_t)st.hold_s, st.hold_action, s, t_ms);
+            clear_hold();
+        } else if (!age_below(t_ms, st.hold_t0, timeout) && (random_hold || on(FEAT_CLOSED))) {
+            if (judged && on(FEAT_GOAL) && target(s)) {
+                /* The goal held for the whole timeout: the action is good here. */
+                store(SIGN_POS, make_word(s, st.hold_action), 4, t_ms, true);
+                st.hold_t0 = t_ms;
+                return drive(st.hold_action, st.hold_source);
+            }
+            if (judged)
+                return rule5(t_ms);
+            clear_hold();  /* work mode: draw again, nobody to send home */
+        } else if (random_hold) {
+            return drive(st.hold_action, SRC_RANDOM);
+        }
+    }
+    if (on(FEAT_RECOVER) && s == LINE_LOST)
+        return recover(t_ms, learning);
+    uint8_t action = decide(s);
+    if (action) {
+        if (on(FEAT_CLOSED) && (st.hold_s < 0 || st.hold_action != action))
+            hold(s, action, t_ms, SRC_HYPOTHESIS);  /* a rule's outcome is judged too */
+        return drive(action, SRC_HYPOTHESIS);
+    }
+    if (on(FEAT_ALWAYS) || (on(FEAT_ANALOGY) && mode == MODE_WORK)) {
+        action = nearest(s);
+        if (action) {
+            if (on(FEAT_CLOSED) && learning)
+                hold(s, action, t_ms, SRC_HYPOTHESIS);
+            return drive(action, SRC_HYPOTHESIS);
+        }
+    }
+    learner.unknown_states++;
+    action = draw(s);
+    hold(s, action, t_ms, SRC_RANDOM);
+    return drive(action, SRC_RANDOM);
+}
+
+decision_t learner_on_teach(uint32_t t_ms, const uint16_t adc[4], uint8_t action)
+{
+    learner.t_ms = t_ms;
+    uint8_t s = sensors_update(adc);
+    if (action != ACT_STOP)
+        store(SIGN_POS, make_word(s, action), 0, t_ms, false);  /* report only news */
+    return drive(action, SRC_TEACHER);
+}
