@@ -16,6 +16,7 @@ import termios
 import threading
 import time
 import tty
+from collections.abc import Callable
 from pathlib import Path
 from types import TracebackType
 
@@ -73,20 +74,23 @@ class NullModem:
 
 
 class Robot:
-    """``python -m firmware_model`` on one end of a null modem, the other end for the host."""
+    """A firmware process on one end of a null modem, the other end for the host:
+    ``python -m firmware_model``, or what ``command`` (device, flash) -> argv starts."""
 
-    def __init__(self, flash: Path) -> None:
+    def __init__(self, flash: Path, command: Callable[[str, str], list[str]] | None = None) -> None:
         self.flash = flash
+        self.command = command
         self.cable = NullModem()
         self.port = self.cable.devices[1]
         self.proc: subprocess.Popen[bytes] | None = None
         self.start()
 
     def start(self) -> None:
-        self.proc = subprocess.Popen(
-            [sys.executable, "-m", "firmware_model", "--port", self.cable.devices[0], "--flash", str(self.flash)],
-            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-        )
+        device = self.cable.devices[0]
+        argv = (self.command(device, str(self.flash)) if self.command is not None else
+                [sys.executable, "-m", "firmware_model", "--port", device, "--flash", str(self.flash)])
+        self.proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                     stderr=subprocess.DEVNULL)
         # The firmware is up once its boot HELLO has come through the cable.
         spoke = self.cable.bytes_from[0]
         deadline = time.monotonic() + 20

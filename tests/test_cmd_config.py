@@ -21,6 +21,7 @@ from intelhex import IntelHex  # type: ignore[import-untyped]
 
 from host import cli
 from host.config_file import load_config, loads_config
+from host.firmware_process import Command
 from nullmodem import Robot
 from protocol import FirmwareConfig, crc32
 
@@ -47,8 +48,8 @@ def crc_of(config: FirmwareConfig) -> int:
 
 
 @pytest.fixture
-def robot(tmp_path: Path) -> Iterator[Robot]:
-    r = Robot(tmp_path / "robot.flash")
+def robot(tmp_path: Path, firmware_command: Command | None) -> Iterator[Robot]:
+    r = Robot(tmp_path / "robot.flash", firmware_command)
     yield r
     r.close()
 

@@ -13,7 +13,7 @@ import pytest
 
 from host import cli, kb_tools
 from host.errors import UsageError
-from host.firmware_process import InProcessFirmware
+from host.firmware_process import Command, InProcessFirmware
 from host.session import KnowledgeBase, Session
 from nullmodem import Robot
 from protocol import FirmwareConfig, Mode, SetMode
@@ -33,8 +33,8 @@ def words(texts: list[str]) -> tuple[int, ...]:
 
 
 @pytest.fixture
-def robot(tmp_path: Path) -> Iterator[Robot]:
-    r = Robot(tmp_path / "robot.flash")
+def robot(tmp_path: Path, firmware_command: Command | None) -> Iterator[Robot]:
+    r = Robot(tmp_path / "robot.flash", firmware_command)
     yield r
     r.close()
 

@@ -18,7 +18,7 @@ import pytest
 
 from firmware_model import memory_map as mm
 from fwharness import RawClient
-from host.firmware_process import FirmwareProcess
+from host.firmware_process import Command, FirmwareProcess
 from host.kb_tools import read_kb, status
 from protocol import (
     Ack,
@@ -266,10 +266,11 @@ def test_random_damage_never_runs_a_damaged_region(golden: bytes, flash_path: Pa
         assert bool(b.status & FlashStatus.KB_BAD) == (not (intact["KA"] and intact["KB"]))
 
 
-def test_the_firmware_process_boots_on_a_truncated_file_and_says_so(golden: bytes, tmp_path: Path) -> None:
+def test_the_firmware_process_boots_on_a_truncated_file_and_says_so(golden: bytes, tmp_path: Path,
+                                                                    firmware_command: Command | None) -> None:
     flash = tmp_path / "robot.flash"
     flash.write_bytes(golden[: KB_B + 3])
-    with FirmwareProcess(flash) as link:
+    with FirmwareProcess(flash, command=firmware_command) as link:
         found = status(link).flash_status
         kb = read_kb(link)
     assert found == FlashStatus.FORMATTED | FlashStatus.KB_BAD

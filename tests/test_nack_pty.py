@@ -12,7 +12,7 @@ import struct
 import pytest
 
 from firmware_model import memory_map as mm
-from host.firmware_process import FirmwareProcess
+from host.firmware_process import Command, FirmwareProcess
 from host.link import Link
 from protocol import (
     Ack,
@@ -115,8 +115,9 @@ def active_crc(link: Link) -> int:
 
 
 @pytest.mark.parametrize("name, frames, code", CASES, ids=[c[0] for c in CASES])
-def test_nack_over_a_real_pty(flash_path, name: str, frames: list[Raw], code: NackCode) -> None:
-    with FirmwareProcess(flash_path) as link:
+def test_nack_over_a_real_pty(flash_path, name: str, frames: list[Raw], code: NackCode,
+                              firmware_command: Command | None) -> None:
+    with FirmwareProcess(flash_path, command=firmware_command) as link:
         before = active_crc(link)
         for i, (type_code, payload) in enumerate(frames):
             seq = 100 + i

@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from host import flasher, kb_tools
-from host.firmware_process import FirmwareProcess
+from host.firmware_process import Command, FirmwareProcess
 from host.link import Link
 from protocol import (
     CfgBegin,
@@ -81,8 +81,9 @@ def run_until(link: Link, step: str) -> None:
 
 
 @pytest.mark.parametrize("step", STEPS)
-def test_killed_between_two_steps_keeps_what_was_committed(flash_path: Path, step: str) -> None:
-    fw = FirmwareProcess(flash_path)
+def test_killed_between_two_steps_keeps_what_was_committed(flash_path: Path, step: str,
+                                                           firmware_command: Command | None) -> None:
+    fw = FirmwareProcess(flash_path, command=firmware_command)
     try:
         link = fw.start()
         prepare(link)
@@ -93,7 +94,7 @@ def test_killed_between_two_steps_keeps_what_was_committed(flash_path: Path, ste
     finally:
         fw.stop()
 
-    with FirmwareProcess(flash_path) as link:
+    with FirmwareProcess(flash_path, command=firmware_command) as link:
         hello = link.request(HelloReq(), lambda m: isinstance(m, Hello), "HELLO")
         assert isinstance(hello, Hello)
         crc = hello.config_crc
