@@ -37,7 +37,7 @@ from protocol.words import format_word
 from sim import EdgeFollower, LineWorld, Observation, SimError, Track, WorldConfig, load_track
 from sim.evaluation import OFF_LINE_WIDTHS, evaluation_starts, run_start, teacher_two_lap_seconds
 
-from . import flasher
+from . import avr, flasher
 from .errors import LinkError, UsageError
 from .firmware_process import FirmwareProcess, InProcessFirmware
 from .link import Link
@@ -131,16 +131,25 @@ def evaluation_limit_s(track: Track, config: FirmwareConfig) -> float:
 # --- where the firmware is -----------------------------------------------------------
 
 
+#: Where a run's firmware can be started here: the model as its own process, the model
+#: in this process, the C firmware for the ATmega328P in simavr as its own process.
+STARTED_HERE = ("subprocess", "inprocess", "avr")
+
+
 @contextmanager
 def firmware_link(where: str, flash: str | None = None,
-                  attach: Callable[[Link], None] | None = None) -> Iterator[Link]:
-    """``subprocess`` (own process on a new pty), ``inprocess``, or a device/URL.
+                  attach: Callable[[Link], None] | None = None,
+                  avr_stats: str | None = None) -> Iterator[Link]:
+    """``subprocess`` (the model as its own process on a new pty), ``inprocess``,
+    ``avr`` (the C firmware in simavr on a new pty), or a device/URL.
 
-    ``attach`` sees the link before its first frame (observers such as a log)."""
+    ``attach`` sees the link before its first frame (observers such as a log);
+    ``avr_stats`` is where the AVR's host program writes its cycle figures."""
     with tempfile.TemporaryDirectory(prefix="djsm-") as tmp:
         flash_path = flash or str(Path(tmp) / "robot.flash")
-        if where == "subprocess":
-            with FirmwareProcess(flash_path, attach=attach) as link:
+        if where in ("subprocess", "avr"):
+            command = (lambda device, path: avr.command(device, path, stats=avr_stats)) if where == "avr" else None
+            with FirmwareProcess(flash_path, attach=attach, command=command) as link:
                 yield link
         elif where == "inprocess":
             with InProcessFirmware(flash_path, attach=attach) as link:
@@ -316,17 +325,17 @@ def firmware_json(hello: Hello, status: Telemetry, session: Session) -> dict[str
 
 def run_experiment(spec: RunSpec, where: str = "subprocess", flash: str | None = None,
                    on_tick: TickCallback | None = None, world_config: WorldConfig = WorldConfig(),
-                   attach: Callable[[Link], None] | None = None) -> dict[str, Any]:
+                   attach: Callable[[Link], None] | None = None, avr_stats: str | None = None) -> dict[str, Any]:
     """Configure the firmware, train, evaluate; the JSON of DESIGN section 6.
 
     ``attach`` is called with the link before its first frame, for observers such as
-    a log that taps every frame.
+    a log that taps every frame; ``avr_stats`` as for :func:`firmware_link`.
     """
     spec.check()
     config = spec.firmware_config()
     track = spec.load_track()
     wall0 = time.perf_counter()
-    with firmware_link(where, flash, attach) as link:
+    with firmware_link(where, flash, attach, avr_stats) as link:
         hello = flasher.upload(link, config)
         link.command(KbClear())
         world = LineWorld(track, world_config)
@@ -342,7 +351,7 @@ def run_experiment(spec: RunSpec, where: str = "subprocess", flash: str | None =
         wall_end = time.perf_counter()
         session.set_mode(Mode.IDLE)
         kb = session.read_kb()
-        if flash and where in ("subprocess", "inprocess"):
+        if flash and where in STARTED_HERE:
             link.command(KbSave())  # the robot keeps what it learned in its flash file
         status = session.status()
         link.drain()
@@ -375,7 +384,7 @@ def run_experiment(spec: RunSpec, where: str = "subprocess", flash: str | None =
             "wall_s": round(wall_end - wall0, 3),
             "train_wall_s": round(wall_eval - wall_train, 3),
             "eval_wall_s": round(wall_end - wall_eval, 3),
-            "where": where if where in ("subprocess", "inprocess") else "port",
+            "where": where if where in STARTED_HERE else "port",
         },
     }
 
@@ -426,7 +435,7 @@ def evaluate_only(where: str = "subprocess", flash: str | None = None, track_nam
         "firmware": firmware_json(hello, status, session),
         "timing": {
             "wall_s": round(wall_end - wall0, 3),
-            "where": where if where in ("subprocess", "inprocess") else "port",
+            "where": where if where in STARTED_HERE else "port",
         },
     }
 

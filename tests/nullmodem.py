@@ -89,10 +89,11 @@ class Robot:
         device = self.cable.devices[0]
         argv = (self.command(device, str(self.flash)) if self.command is not None else
                 [sys.executable, "-m", "firmware_model", "--port", device, "--flash", str(self.flash)])
+        # The firmware is up once its boot HELLO has come through the cable (counted from
+        # before the start: a fast firmware says HELLO before Popen returns).
+        spoke = self.cable.bytes_from[0]
         self.proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                                      stderr=subprocess.DEVNULL)
-        # The firmware is up once its boot HELLO has come through the cable.
-        spoke = self.cable.bytes_from[0]
         deadline = time.monotonic() + 20
         while self.cable.bytes_from[0] == spoke:
             if time.monotonic() > deadline or self.proc.poll() is not None:

@@ -23,8 +23,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 from host.experiment import RunSpec, run_experiment  # noqa: E402
 from host.link import Link  # noqa: E402
 from protocol import (  # noqa: E402
-    CfgBegin, CfgCommit, CfgData, CfgRead, FirmwareConfig, Frame, KbRead, KbSave, KbTable, KbWrite, Message,
-    MsgType, SetMode, crc32, encode_frame, encode_message,
+    CfgBegin, CfgCommit, CfgData, CfgRead, FirmwareConfig, Frame, HelloReq, Homed, KbRead, KbSave, KbTable,
+    KbWrite, Message, MsgType, Ping, SetMode, crc32, encode_frame, encode_message,
 )
 from protocol.words import make_word, sensor_vector  # noqa: E402
 
@@ -34,7 +34,8 @@ DEEP_TARGET = "(" * 17 + "NOT P2" + ")" * 17
 
 
 def _recorded_runs() -> bytes:
-    """The host's frames of two short runs (default preset by reinforcement, paper by teacher)."""
+    """The host's frames of three short runs: the default preset and paper by
+    reinforcement (paper is sent home often), paper by the teacher."""
     out = bytearray()
 
     def attach(link: Link) -> None:
@@ -45,6 +46,7 @@ def _recorded_runs() -> bytes:
 
     base = RunSpec(seed=3, track=RING, max_train_s=15.0)
     run_experiment(base, where="inprocess", attach=attach)
+    run_experiment(dataclasses.replace(base, variant="paper", max_train_s=10.0), where="inprocess", attach=attach)
     run_experiment(dataclasses.replace(base, variant="paper", mode="teacher", max_train_s=5.0),
                    where="inprocess", attach=attach)
     return bytes(out)
@@ -62,6 +64,7 @@ def _edges() -> bytes:
     """Frames that take the firmware's rarer paths: bad ones, full tables, deep parsing."""
     out = bytearray()
     out += b"\x00\x00garbage\x00" + b"\x01" * 300 + b"\x00"
+    out += encode_message(Ping(1), 0) + encode_message(HelloReq(), 0) + encode_message(Homed(0), 0)
     out += encode_frame(0x7F, 1, b"abc") + encode_frame(MsgType.SET_MODE, 2, b"\x01\x02")
     out += encode_frame(MsgType.SENSORS, 3, struct.pack("<I4H", 1, 2000, 0, 0, 0))
     out += encode_message(CfgRead(0, 200), 4) + encode_message(KbRead(KbTable.POS_EXAMPLES, 0, 64), 5)

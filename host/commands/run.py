@@ -36,6 +36,9 @@ def register(p: argparse.ArgumentParser) -> None:
                         "the knowledge base learned is saved there at the end")
     p.add_argument("--inprocess", action="store_true",
                    help="run the firmware in this process on an in-memory port (faster; same bytes)")
+    p.add_argument("--avr", action="store_true",
+                   help="run the C firmware for the ATmega328P in simavr on a fresh virtual port "
+                        "(build it with make firmware)")
     p.add_argument("--quiet", action="store_true", help="no live dashboard")
     p.add_argument("--view", action="store_true", help="a live window of the simulated world (needs pygame)")
     add_log_options(p)
@@ -71,7 +74,9 @@ def main(args: argparse.Namespace) -> int:
     spec.check()  # a bad target or track is reported before anything starts
     if args.flash and args.port:
         raise HostError("--flash names the flash of a firmware started here; it cannot go with --port")
-    where = args.port or ("inprocess" if args.inprocess else "subprocess")
+    if sum(map(bool, (args.port, args.inprocess, args.avr))) > 1:
+        raise HostError("--port, --inprocess and --avr each say where the firmware runs: give one")
+    where = args.port or ("inprocess" if args.inprocess else "avr" if args.avr else "subprocess")
     track = spec.load_track()
     with open_session_log(args, NAME) as log:
         log.meta(spec=dataclasses.asdict(spec), where=where, track=track.to_dict(), baud=DEFAULT_BAUD,

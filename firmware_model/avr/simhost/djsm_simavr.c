@@ -98,7 +98,8 @@ static uint16_t min_sp = RAMEND;
 static uint32_t static_ram;  /* data + bss + noinit, from the ELF's __heap_start */
 static avr_cycle_count_t frame_start;
 static bool frame_open;
-static uint32_t *tick_cycles;
+static avr_cycle_count_t frame_slept;  /* cycles the CPU slept in the open frame */
+static uint32_t *tick_cycles, *tick_busy;
 static size_t ticks, ticks_cap;
 static uint32_t frame_max[256];
 static unsigned long frames;
@@ -321,6 +322,7 @@ static void on_trace(struct avr_t *a, avr_io_addr_t addr, uint8_t v, void *param
     a->data[addr] = v;
     if (v == TRACE_START) {
         frame_start = a->cycle;
+        frame_slept = 0;
         frame_open = true;
         return;
     }
@@ -335,9 +337,12 @@ static void on_trace(struct avr_t *a, avr_io_addr_t addr, uint8_t v, void *param
         if (ticks == ticks_cap) {
             ticks_cap = ticks_cap ? 2 * ticks_cap : 4096;
             tick_cycles = realloc(tick_cycles, ticks_cap * sizeof *tick_cycles);
-            if (!tick_cycles)
+            tick_busy = realloc(tick_busy, ticks_cap * sizeof *tick_busy);
+            if (!tick_cycles || !tick_busy)
                 die("out of memory");
         }
+        /* Busy: the cycles the CPU ran, not those it slept waiting for room in the TX ring. */
+        tick_busy[ticks] = cycles - (uint32_t)(frame_slept < cycles ? frame_slept : cycles);
         tick_cycles[ticks++] = cycles;
     }
 }
@@ -364,6 +369,8 @@ static avr_cycle_count_t sim_base;  /* cycles before the last reset (the counter
  * has a byte, and wait on the line only when nothing in the part is pending. */
 static void on_sleep(avr_t *a, avr_cycle_count_t how_long)
 {
+    if (frame_open)
+        frame_slept += how_long + 1;  /* the core adds 1 + how_long after this call */
     service_line();
     if (stop_requested || port_closed || (replay && replay_eof && in_pos >= in_len))
         return;
@@ -409,6 +416,19 @@ static int compare_u32(const void *x, const void *y)
     return a < b ? -1 : a > b;
 }
 
+/* The same percentile rule as host/bench.py: the value at index int(q * n) of the sorted list. */
+static void percentiles(FILE *f, const char *name, uint32_t *v)
+{
+    uint32_t p50 = 0, p99 = 0, max = 0;
+    if (ticks) {
+        qsort(v, ticks, sizeof *v, compare_u32);
+        p50 = v[(size_t)(0.50 * ticks) < ticks ? (size_t)(0.50 * ticks) : ticks - 1];
+        p99 = v[(size_t)(0.99 * ticks) < ticks ? (size_t)(0.99 * ticks) : ticks - 1];
+        max = v[ticks - 1];
+    }
+    fprintf(f, "\"%s_p50\": %u, \"%s_p99\": %u, \"%s_max\": %u, ", name, p50, name, p99, name, max);
+}
+
 static void write_stats(const char *path)
 {
     FILE *f = fopen(path, "w");
@@ -416,19 +436,13 @@ static void write_stats(const char *path)
         fprintf(stderr, "djsm-simavr: cannot write %s: %s\n", path, strerror(errno));
         return;
     }
-    uint32_t p50 = 0, p99 = 0, max = 0;
-    if (ticks) {
-        qsort(tick_cycles, ticks, sizeof *tick_cycles, compare_u32);
-        /* The same percentile rule as host/bench.py: the value at index int(q * n). */
-        p50 = tick_cycles[(size_t)(0.50 * ticks) < ticks ? (size_t)(0.50 * ticks) : ticks - 1];
-        p99 = tick_cycles[(size_t)(0.99 * ticks) < ticks ? (size_t)(0.99 * ticks) : ticks - 1];
-        max = tick_cycles[ticks - 1];
-    }
     unsigned stack = RAMEND - min_sp;
-    fprintf(f, "{\"f_cpu\": %u, \"ticks\": %zu, \"tick_cycles_p50\": %u, \"tick_cycles_p99\": %u, "
-               "\"tick_cycles_max\": %u, \"frames\": %lu, \"static_ram\": %u, \"stack_high_water\": %u, "
+    fprintf(f, "{\"f_cpu\": %u, \"ticks\": %zu, ", avr->frequency, ticks);
+    percentiles(f, "tick_cycles", tick_cycles);
+    percentiles(f, "tick_busy_cycles", tick_busy);
+    fprintf(f, "\"frames\": %lu, \"static_ram\": %u, \"stack_high_water\": %u, "
                "\"ram_peak\": %u, \"output_dropped\": %lu, \"frame_cycles_max\": {",
-            avr->frequency, ticks, p50, p99, max, frames, static_ram, stack, static_ram + stack, out_dropped);
+            frames, static_ram, stack, static_ram + stack, out_dropped);
     bool first = true;
     for (int t = 0; t < 256; t++)
         if (frame_max[t]) {
@@ -468,10 +482,11 @@ int main(int argc, char **argv)
     if (!elf)
         usage();
 
-    /* A firmware whose host died must not linger: it dies with its parent. */
+    /* A firmware whose host died must not linger: it dies with its parent.  A parent
+     * that died before the prctl() left us to init already. */
     pid_t parent = getppid();
     prctl(PR_SET_PDEATHSIG, SIGTERM);
-    if (getppid() != parent)
+    if (getppid() != parent || parent == 1)
         return 0;
     struct sigaction sa;
     memset(&sa, 0, sizeof sa);
