@@ -3,11 +3,15 @@
 Each figure is a median over repeated measurements in this process.  The firmware is
 reached only through its public entry point (its own process on a pty, or
 ``firmware_model.boot`` on an in-memory port), so what is timed is what a user runs.
+Where the C firmware for the ATmega328P is built (``make firmware``), the cost of
+its control tick is counted in simulated CPU cycles by simavr over a whole training
+and reported in microseconds at its 16 MHz clock.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
 import statistics
 import tempfile
 import time
@@ -33,8 +37,8 @@ from protocol.limits import BITS_PER_BYTE_8N1, DEFAULT_BAUD
 from protocol.words import make_word, sensor_vector
 from sim import LineWorld, load_track
 
-from . import flasher
-from .errors import NackError
+from . import avr, flasher
+from .errors import FirmwareProcessError, NackError
 from .experiment import RunSpec, run_experiment
 from .firmware_process import FirmwareProcess, InProcessFirmware
 from .link import Link
@@ -111,6 +115,49 @@ def firmware_tick_times(ticks: int, seed: int = 4) -> list[float]:
         assert host_end is link.port
         fw.__exit__()
     return times
+
+
+#: The clock of the ATmega328P board the firmware is built for (the .mmcu section says so to simavr).
+AVR_F_CPU_HZ = 16_000_000
+
+
+def avr_tick_figures(spec: RunSpec) -> dict[str, Any]:
+    """The AVR's control tick over one run of ``spec`` on it, from simavr's cycle counter:
+    from the end of a SENSORS frame to its DRIVE queued, p50/p99/max in microseconds at
+    16 MHz (``avr_tick_*_us``, waiting for room in the TX ring included) and the cycles
+    the CPU ran of it (``avr_tick_busy_*_us``, the wait left out)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        stats_path = Path(tmp) / "avr-stats.json"
+        run_experiment(spec, where="avr", avr_stats=str(stats_path))
+        stats = json.loads(stats_path.read_text())
+    us_per_cycle = 1e6 / stats["f_cpu"]
+    out: dict[str, Any] = {"avr_ticks": stats["ticks"], "avr_f_cpu_hz": stats["f_cpu"]}
+    for name, key in (("avr_tick", "tick_cycles"), ("avr_tick_busy", "tick_busy_cycles")):
+        for q in ("p50", "p99", "max"):
+            out[f"{name}_{q}_us"] = round(stats[f"{key}_{q}"] * us_per_cycle, 1)
+    out["avr_ram_peak"] = stats["ram_peak"]
+    return out
+
+
+def avr_bench(quick: bool = False, track: str | None = None) -> dict[str, Any]:
+    """The AVR figures alone (``djsm bench --avr``): the default run, or a short one."""
+    avr.check_built()
+    spec = RunSpec(max_train_s=30.0) if quick else RunSpec()
+    if track:
+        spec = dataclasses.replace(spec, track=track)
+    return {**avr_tick_figures(spec), "avr_run": {"track": spec.track, "variant": spec.variant,
+                                                  "max_train_s": spec.max_train_s}}
+
+
+def format_avr(r: dict[str, Any]) -> str:
+    """The AVR rows of :func:`format_bench`."""
+    return "\n".join([
+        f"AVR control tick p50 / p99 / max at {r['avr_f_cpu_hz'] / 1e6:g} MHz, us (simavr cycles, {r['avr_ticks']} ticks)"
+        f"  {r['avr_tick_p50_us']} / {r['avr_tick_p99_us']} / {r['avr_tick_max_us']}",
+        f"  of which the CPU ran (no wait for the TX ring), us"
+        f"  {r['avr_tick_busy_p50_us']} / {r['avr_tick_busy_p99_us']} / {r['avr_tick_busy_max_us']}",
+        f"AVR RAM at its peak (static + deepest stack), bytes  {r['avr_ram_peak']} / 2048",
+    ])
 
 
 def closure_cost_table(sizes: tuple[int, ...] = (1, 4, 8, 16, 24, 31)) -> list[dict[str, float]]:
@@ -229,6 +276,13 @@ def run_bench(quick: bool = False, log: Callable[[str], None] = print, track: st
         spec = dataclasses.replace(spec, track=track)
     run_walls = [_timed(lambda: run_experiment(spec, where="subprocess")) for _ in range(1 if quick else RUN_REPEATS)]
     results["run_wall_s"] = round(statistics.median(run_walls), 2)
+    try:
+        avr.check_built()
+    except FirmwareProcessError as exc:
+        log(f"AVR tick: skipped ({exc})")
+    else:
+        log("AVR tick over a default run (C firmware in simavr) ...")
+        results.update(avr_tick_figures(spec))
     log("sweep with 2 jobs ...")
     n = 2 if quick else 8
     specs = seed_specs(dataclasses.replace(spec), range(1, n + 1))
@@ -253,6 +307,11 @@ def format_bench(r: dict[str, Any]) -> str:
         ("bytes per control tick (both directions)", r["bytes_per_tick"]),
         ("link utilisation at 115200 baud, 100 Hz (busier direction)", f"{r['link_utilisation_115200'] * 100:.1f} %"),
     ]
+    if "avr_tick_p99_us" in r:
+        rows.append(("AVR control tick p50 / p99 / max at 16 MHz, us (simavr cycles)",
+                     f"{r['avr_tick_p50_us']} / {r['avr_tick_p99_us']} / {r['avr_tick_max_us']}"))
+        rows.append(("  of which the CPU ran (no wait for the TX ring), us",
+                     f"{r['avr_tick_busy_p50_us']} / {r['avr_tick_busy_p99_us']} / {r['avr_tick_busy_max_us']}"))
     width = max(len(k) for k, _ in rows)
     lines = [f"{k:<{width}}  {v}" for k, v in rows]
     lines.append("hypothesis update (one example into P(+) holding n-1):")
@@ -285,6 +344,7 @@ TARGETS = (
     Target("one default djsm run", "run_wall_s", 5, False, " s"),
     Target("djsm sweep --jobs 2, runs/min", "sweep_runs_per_min", 100 / 3, True),
     Target("link utilisation at 115200 baud, 100 Hz", "link_utilisation_115200", 0.35, False, " %", 100.0),
+    Target("AVR worst control tick at 16 MHz (CPU)", "avr_tick_busy_max_us", 2000, False, " us"),
 )
 
 
@@ -307,6 +367,8 @@ def readme_speed(r: dict[str, Any]) -> str:
         "|---|---|---|---|",
     ]
     for t in TARGETS:
+        if t.key not in r:
+            continue  # a figure this machine could not measure (the AVR build)
         bound = ("at least " if t.at_least else "under ") + _shown(t, t.bound)
         lines.append(f"| {t.what} | {bound} | {_shown(t, float(r[t.key]))} | {'yes' if t.met(r) else '**no**'} |")
     slower = 1 - r["ticks_per_s_inprocess_logged"] / r["ticks_per_s_inprocess"]

@@ -297,3 +297,18 @@ def test_a_missing_build_is_one_clear_error(tmp_path: Path) -> None:
         errors = [line for line in p.stderr.splitlines() if "error" in line]
         assert len(errors) == 1 and "AVR firmware is not built" in errors[0], p.stderr
         assert "make firmware" in errors[0]
+
+
+def test_djsm_bench_avr_reports_the_tick_in_microseconds_at_16_mhz(avr_built: None, tmp_path: Path) -> None:
+    out = tmp_path / "avr.json"
+    ring = str(Path(__file__).parent / "data" / "ring.json")
+    p = subprocess.run([sys.executable, "-m", "host.cli", "bench", "--avr", "--quick", "--track", ring,
+                        "--json", str(out)], capture_output=True, text=True, timeout=300, stdin=subprocess.DEVNULL)
+    assert p.returncode == 0, p.stderr
+    r = json.loads(out.read_text())
+    assert r["avr_f_cpu_hz"] == 16_000_000 and r["avr_ticks"] > 1000
+    assert 0 < r["avr_tick_busy_p50_us"] <= r["avr_tick_busy_p99_us"] <= r["avr_tick_busy_max_us"]
+    assert r["avr_tick_busy_p99_us"] <= r["avr_tick_p99_us"]
+    assert r["avr_tick_busy_max_us"] < 2000, "the worst tick is over the 2 ms goal"
+    assert r["avr_ram_peak"] <= 2048
+    assert "AVR control tick p50 / p99 / max" in p.stdout

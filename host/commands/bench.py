@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ..bench import format_bench, readme_speed, run_bench
+from ..bench import avr_bench, format_avr, format_bench, readme_speed, run_bench
 from ..doc_blocks import update_file
 from ..errors import UsageError
 from .common import read_json, write_json
@@ -26,6 +26,8 @@ def register(p: argparse.ArgumentParser) -> None:
                    help="also rewrite the block '<!-- djsm:speed -->' of this Markdown file with the figures")
     p.add_argument("--from-json", metavar="FILE",
                    help="measure nothing: take the figures of an earlier --json (to rewrite --readme)")
+    p.add_argument("--avr", action="store_true",
+                   help="measure only the C firmware's control tick in simavr (needs make firmware)")
 
 
 def machine() -> dict[str, Any]:
@@ -42,6 +44,14 @@ def machine() -> dict[str, Any]:
 
 
 def main(args: argparse.Namespace) -> int:
+    if args.avr:
+        if args.readme or args.from_json:
+            raise UsageError("--avr measures the AVR figures alone; --readme and --from-json take the whole bench")
+        results = avr_bench(quick=args.quick, track=args.track)
+        results["machine"] = machine()
+        print(format_avr(results))
+        write_json(args.json, results)
+        return 0
     if args.from_json:
         results = read_json(args.from_json)
     else:
