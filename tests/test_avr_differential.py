@@ -21,11 +21,11 @@ from pathlib import Path
 import pytest
 
 from host import flasher
-from host.experiment import firmware_link
+from host.experiment import RunSpec, firmware_link, run_experiment
 from host.link import Link
 from host.presets import parse_variant
 from host.session import KnowledgeBase, Session
-from protocol import FirmwareConfig, Frame, KbClear, Message, Mode, MsgType
+from protocol import ConflictPolicy, FirmwareConfig, Frame, KbClear, Message, Mode, MsgType
 from sim import LineWorld, load_track
 from sim.evaluation import evaluation_starts
 
@@ -52,7 +52,8 @@ def normalised(frame: Frame) -> tuple[int, int, bytes]:
     return frame.type, frame.seq, payload
 
 
-def closed_loop(where: str, variant: str, seed: int, track_name: str) -> tuple[list, list, KnowledgeBase]:
+def closed_loop(where: str, variant: str, seed: int, track_name: str, conflict: int = ConflictPolicy.SPECIFIC,
+                target: str = "P2", train_ticks: int = TRAIN_TICKS) -> tuple[list, list, KnowledgeBase]:
     """Frames the firmware sent, frames the host sent, and the final knowledge base."""
     rx: list[tuple[int, int, bytes]] = []
     tx: list[tuple[int, int, bytes]] = []
@@ -62,7 +63,7 @@ def closed_loop(where: str, variant: str, seed: int, track_name: str) -> tuple[l
             (rx if direction == "rx" else tx).append(normalised(frame))
         link.taps.append(tap)
 
-    config = FirmwareConfig(seed=seed, target="P2", features=parse_variant(variant).bits)
+    config = FirmwareConfig(seed=seed, target=target, features=parse_variant(variant).bits, conflict=conflict)
     track = load_track(track_name)
     with firmware_link(where, attach=attach) as link:
         flasher.upload(link, config)
@@ -71,7 +72,7 @@ def closed_loop(where: str, variant: str, seed: int, track_name: str) -> tuple[l
         session.follow_kb(KnowledgeBase())
         session.set_mode(Mode.LEARN_RL)
         obs = session.world.reset(seed=seed)
-        for _ in range(TRAIN_TICKS):
+        for _ in range(train_ticks):
             drive = session.tick(obs)
             obs = session.world.step(drive.pwm_left, drive.pwm_right)
         session.set_mode(Mode.WORK)
@@ -101,6 +102,23 @@ def test_the_avr_answers_as_the_model_byte_for_byte(variant: str, seed: int, tra
     assert model_kb.examples_pos or model_kb.examples_neg
 
 
+#: The switches neither preset sets, the other conflict policies, another target.
+OTHERS = [
+    ("paper+forward+retreat+patient+eager+negcases", ConflictPolicy.FIRST, "P2"),
+    ("default+always+negcases", ConflictPolicy.VOTE, "P1 OR P2"),
+    ("jsm_v1+patient", ConflictPolicy.RANDOM, "P2 AND NOT P3"),
+    ("reflex_v1+crossing+eager", ConflictPolicy.SPECIFIC, "(P2 | P3)"),
+]
+
+
+@pytest.mark.parametrize("variant, conflict, target", OTHERS, ids=[v for v, _, _ in OTHERS])
+def test_every_other_switch_and_conflict_policy_answers_as_the_model(variant: str, conflict: int,
+                                                                     target: str) -> None:
+    model = closed_loop("inprocess", variant, 4, RING, conflict, target, train_ticks=600)
+    board = closed_loop("avr", variant, 4, RING, conflict, target, train_ticks=600)
+    assert board[0] == model[0] and board[1] == model[1] and board[2] == model[2]
+
+
 def test_a_short_djsm_run_on_the_avr_writes_the_models_json(tmp_path: Path) -> None:
     runs = {}
     for where in ("--avr", "--inprocess"):
@@ -119,3 +137,13 @@ def test_a_short_djsm_run_on_the_avr_writes_the_models_json(tmp_path: Path) -> N
         r["firmware"].pop("ram_used")
     assert avr == model
     assert avr["training"]["sim_seconds"] <= 20.0 and avr["link"]["crc_errors"] == 0
+
+
+def test_a_teacher_run_on_the_avr_is_the_models() -> None:
+    spec = RunSpec(seed=2, track=RING, variant="paper", mode="teacher", max_train_s=4.0)
+    model = run_experiment(spec, where="inprocess")
+    board = run_experiment(spec, where="avr")
+    for r in (model, board):
+        r.pop("timing")
+        r["firmware"].pop("ram_used")
+    assert board == model and model["training"]["examples_pos"] > 0

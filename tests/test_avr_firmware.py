@@ -312,3 +312,23 @@ def test_djsm_bench_avr_reports_the_tick_in_microseconds_at_16_mhz(avr_built: No
     assert r["avr_tick_busy_max_us"] < 2000, "the worst tick is over the 2 ms goal"
     assert r["avr_ram_peak"] <= 2048
     assert "AVR control tick p50 / p99 / max" in p.stdout
+
+
+def test_realtime_mode_answers_and_the_memory_map_names_the_build(avr_built: None, tmp_path: Path) -> None:
+    pty = PtyPort()
+    proc = subprocess.Popen(avr.command(pty.device, str(tmp_path / "robot.flash"), realtime=True),
+                            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        decoder, frames = FrameDecoder(), []
+        start = time.monotonic()
+        pty.write(encode_message(Ping(5), 1))
+        while len(frames) < 2 and time.monotonic() - start < 5:
+            frames += decoder.feed(pty.read_available(True))
+        assert [f.type for f in frames] == [MsgType.HELLO, MsgType.PONG]
+    finally:
+        proc.terminate()
+        assert proc.wait(10) == 0
+        pty.close()
+    p = subprocess.run([sys.executable, "-m", "host.cli", "firmware", "--avr", "--memory-map"],
+                       capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL)
+    assert p.returncode == 0 and ".bss" in p.stdout and "stack_high_water" in p.stdout, p.stderr

@@ -206,7 +206,6 @@ static uint8_t decide(uint8_t s)
     uint8_t best_rank = 0;
     uint8_t votes[5] = {0, 0, 0, 0, 0};
     uint8_t embedded_n = 0;
-    uint8_t first_action = 0;
     for (uint16_t i = 0; i < hyps->count; i++) {
         uint16_t h = hyps->w[i];
         uint8_t hs = WORD_S(h);
@@ -221,15 +220,11 @@ static uint8_t decide(uint8_t s)
                 best_word = h;
             }
         } else if (policy == CONFLICT_VOTE) {
-            uint8_t a = word_action(h);
-            if (votes[a] < 0xFF)
-                votes[a]++;
+            votes[word_action(h)]++;  /* at most 182 hypotheses: a byte holds the count */
             if (!best_word)
                 best_word = h;
             embedded_n++;
         } else {
-            if (!embedded_n)
-                first_action = word_action(h);
             embedded_n++;
         }
     }
@@ -248,7 +243,6 @@ static uint8_t decide(uint8_t s)
     }
     if (policy == CONFLICT_RANDOM && embedded_n) {
         uint8_t pick = rng_below(embedded_n);
-        (void)first_action;
         for (uint16_t i = 0; i < hyps->count; i++) {
             uint16_t h = hyps->w[i];
             uint8_t hs = WORD_S(h);
