@@ -8,7 +8,8 @@ target expression a config can hold.  Run from the repository root::
 
     python firmware_model/avr/gen_workload.py firmware_model/avr/stack_workload.bin
 
-A test checks that the committed file is this script's output.
+It is made again when the model's behaviour changes what a session sends; a test
+checks that it holds every command the host sends.
 """
 
 from __future__ import annotations
