@@ -102,12 +102,16 @@ def test_the_avr_answers_as_the_model_byte_for_byte(variant: str, seed: int, tra
     assert model_kb.examples_pos or model_kb.examples_neg
 
 
-#: The switches neither preset sets, the other conflict policies, another target.
+#: The switches neither preset sets, the other conflict policies, other targets.
 OTHERS = [
     ("paper+forward+retreat+patient+eager+negcases", ConflictPolicy.FIRST, "P2"),
     ("default+always+negcases", ConflictPolicy.VOTE, "P1 OR P2"),
     ("jsm_v1+patient", ConflictPolicy.RANDOM, "P2 AND NOT P3"),
     ("reflex_v1+crossing+eager", ConflictPolicy.SPECIFIC, "(P2 | P3)"),
+    # Memory pairs in the state and the exact example first.
+    ("default+side+sighted+exact", ConflictPolicy.SPECIFIC, "P2"),
+    ("paper+side+exact", ConflictPolicy.VOTE, "P2"),
+    ("jsm_v1+sighted+wide+side", ConflictPolicy.FIRST, "P1 OR P2"),
 ]
 
 

@@ -223,21 +223,24 @@ static uint8_t inactive_slot(void)
     return boot_config.slot != 0 ? 0 : 1;
 }
 
-/* A DJSM word a table may hold: one action bit, no sensor both 01 and 10, and all
- * four sensors stated (an example) or at least one (a hypothesis). */
+/* protocol.words.word_problem: a DJSM word a table may hold has one action bit, no
+ * pair (sensor or memory) read as both 01 and 10, and a state that says something:
+ * every sensor stated for an example, any sensor or memory bit for a hypothesis. */
 static bool valid_word(uint16_t word, bool example)
 {
     uint8_t c = word & WORD_C_MASK;
     if (c != 1 && c != 2 && c != 4 && c != 8)
         return false;
-    uint8_t s = WORD_S(word), stated = 0;
+    uint8_t s = WORD_S(word);
     for (uint8_t k = 0; k < 4; k++) {
         uint8_t pair = (s >> (6 - 2 * k)) & 3;
-        if (pair == 3)
+        if (pair == 3 || (example && pair == 0))
             return false;
-        stated += pair != 0;
     }
-    return example ? stated == 4 : stated > 0;
+    uint8_t memory = (uint8_t)(word >> 12);
+    if ((memory & 3) == 3 || (memory >> 2) == 3)
+        return false;
+    return WORD_STATE(word) != 0;
 }
 
 static void on_cfg_commit(const frame_t *f)
@@ -347,10 +350,8 @@ void board_dispatch(const frame_t *f)
         if (len < 1 || (len - 1) % 2) goto bad_length;
         if (p[0] > TBL_NEG_HYPOTHESES) goto out_of_range;
         if (len - 1 < 2 || (len - 1) / 2 > MAX_KB_ITEMS) goto bad_length;
-        for (uint8_t i = 1; i < len; i += 2) {
-            uint16_t w = get_u16(p + i);
-            if (w < 1 || w > 0xFFF) goto out_of_range;
-        }
+        for (uint8_t i = 1; i < len; i += 2)
+            if (get_u16(p + i) == 0) goto out_of_range;  /* words are 1..0xFFFF */
         break;
     default:
         send_nack(f, NACK_UNKNOWN_TYPE);

@@ -166,11 +166,12 @@ bool target_compile(const uint8_t *text, uint8_t len, uint16_t *table)
 
 static bool features_ok(uint32_t bits)
 {
-    static const struct { uint32_t feature, needs; } needs[FEATURE_NEEDS_COUNT] = {FEATURE_NEEDS_TABLE};
+    /* One row per need of a switch: the switch needs at least one of the row's. */
+    static const struct { uint32_t feature, any_of; } needs[FEATURE_NEEDS_COUNT] = {FEATURE_NEEDS_TABLE};
     if (bits & ~FEAT_KNOWN_MASK)
         return false;
     for (uint8_t i = 0; i < FEATURE_NEEDS_COUNT; i++)
-        if ((bits & needs[i].feature) && (bits & needs[i].needs) != needs[i].needs)
+        if ((bits & needs[i].feature) && !(bits & needs[i].any_of))
             return false;
     return true;
 }

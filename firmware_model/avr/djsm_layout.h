@@ -174,14 +174,18 @@
 #define FEAT_WIDE                    (1UL << 15)  /* the side of the line is read only while two or more sensors see it */
 #define FEAT_CROSSING                (1UL << 16)  /* all four sensors seeing after at most two: the line turns the other way */
 #define FEAT_HOLD                    (1UL << 17)  /* the side a crossing gives is held while the row leaves the segment */
-#define FEAT_KNOWN_MASK              0x0003FFFFUL
-/* {switch, the switches it needs}: an image with a switch but not its needs is refused. */
+#define FEAT_SIDE                    (1UL << 18)  /* memory pair LL in the state: the line was last seen on the left (01) or the right (10); what to do with it is learned */
+#define FEAT_SIGHTED                 (1UL << 19)  /* memory pair HH in the state: the line was seen since home or the start (01) or not yet (10); what to do with it is learned */
+#define FEAT_EXACT                   (1UL << 20)  /* a (+)example of exactly this state, not contradicted by a (-)example, acts before any hypothesis */
+#define FEAT_KNOWN_MASK              0x001FFFFFUL
+/* {switch, any of these}: one row per need of a switch ("a|b": either will do);
+ * an image with a switch and none of the switches of one of its rows is refused. */
 #define FEATURE_NEEDS_TABLE \
     {FEAT_RETREAT, 0x00000001UL}, \
     {FEAT_ALWAYS, 0x00000040UL}, \
     {FEAT_CASES, 0x00000040UL}, \
-    {FEAT_WIDE, 0x00000400UL}, \
-    {FEAT_CROSSING, 0x00000400UL}, \
+    {FEAT_WIDE, 0x00040400UL}, \
+    {FEAT_CROSSING, 0x00040400UL}, \
     {FEAT_HOLD, 0x00010000UL} \
 
 #define FEATURE_NEEDS_COUNT          6

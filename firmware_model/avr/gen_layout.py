@@ -99,9 +99,10 @@ def header() -> str:
     for f in FEATURES:
         lines.append(_define(f"FEAT_{f.name.upper()}", f"(1UL << {f.bit})", f.summary.replace("*/", "* /")))
     lines.append(_define("FEAT_KNOWN_MASK", f"0x{KNOWN_MASK:08X}UL"))
-    lines.append("/* {switch, the switches it needs}: an image with a switch but not its needs is refused. */")
+    lines.append("/* {switch, any of these}: one row per need of a switch (\"a|b\": either will do);")
+    lines.append(" * an image with a switch and none of the switches of one of its rows is refused. */")
     lines.append("#define FEATURE_NEEDS_TABLE \\")
-    needs = [(f, sum(BY_NAME[n].mask for n in f.needs)) for f in FEATURES if f.needs]
+    needs = [(f, sum(BY_NAME[n].mask for n in need.split("|"))) for f in FEATURES for need in f.needs]
     for i, (f, mask) in enumerate(needs):
         lines.append(f"    {{FEAT_{f.name.upper()}, 0x{mask:08X}UL}}{',' if i + 1 < len(needs) else ''} \\")
     lines.append("")

@@ -101,7 +101,7 @@ add_result_t kb_add_example(uint8_t sign, uint16_t word)
         uint16_t n = source->count;
         for (uint16_t i = 0; i < n; i++) {
             uint16_t h = word & source->w[i];
-            if (!(h & WORD_C_MASK) || !WORD_S(h) || table_contains(hyps, h))
+            if (!(h & WORD_C_MASK) || !WORD_STATE(h) || table_contains(hyps, h))
                 continue;
             if (counter && embedded_in_any(h, counter))
                 continue;

@@ -7,7 +7,10 @@
 #include <stdint.h>
 
 #define WORD_C_MASK 0x000F
-#define WORD_S(w)   ((uint8_t)((w) >> 4))
+/* The sensor part of a word (the paper's 8 bits) and its whole state: the sensors and,
+ * above them, the memory pairs of variants with memory (protocol/words.py). */
+#define WORD_S(w)     ((uint8_t)((w) >> 4))
+#define WORD_STATE(w) ((uint16_t)((w) >> 4))
 
 typedef struct {
     uint16_t *w;

@@ -20,6 +20,9 @@ static struct {
     uint32_t lost_t0;
     uint8_t line_side;
     uint8_t last_seen;
+    uint8_t side_pair;         /* memory pair "side" (1 or 2), 0: none */
+    uint8_t sighted_pair;      /* memory pair "sighted" (1 or 2), 0: none */
+    bool sighted;              /* the line was in sight since home or the start of the mode */
     int16_t hold_s;            /* -1: no pending example */
     uint8_t hold_action;
     uint8_t hold_source;
@@ -27,6 +30,7 @@ static struct {
 } st;
 
 #define LINE_LOST   0xAA       /* every sensor "does not see": 10 10 10 10 */
+#define STATE_MASK  0x0FFF     /* a word's state: 8 sensor bits, then 2 memory pairs */
 #define SEEN_BITS   0x0F
 #define SIDE_HELD   0x10
 #define GREW_L      0x20
@@ -64,6 +68,11 @@ static uint8_t popcount8(uint8_t x)
     return n;
 }
 
+static uint8_t popcount16(uint16_t x)
+{
+    return popcount8((uint8_t)x) + popcount8((uint8_t)(x >> 8));
+}
+
 /* One-hot C bit of action 1..4 (F B L R = 8 4 2 1) and back. */
 static inline uint8_t action_bit(uint8_t a) { return (uint8_t)(1u << (4 - a)); }
 
@@ -78,9 +87,26 @@ static uint8_t word_action(uint16_t w)
     }
 }
 
-static inline uint16_t make_word(uint8_t s, uint8_t action)
+static inline uint16_t make_word(uint16_t s, uint8_t action)
 {
-    return (uint16_t)((uint16_t)s << 4) | action_bit(action);
+    return (uint16_t)((s & STATE_MASK) << 4) | action_bit(action);
+}
+
+/* Memory pair j (1, 2) sits above the sensors: 01 when its fact holds, 10 when not. */
+static uint16_t memory_pair(uint8_t j, bool holds)
+{
+    uint16_t bit = (uint16_t)(1u << (8 + 2 * (j - 1)));
+    return holds ? bit : (uint16_t)(bit << 1);
+}
+
+static uint16_t memory(void)
+{
+    uint16_t bits = 0;
+    if (st.side_pair)
+        bits |= memory_pair(st.side_pair, st.line_side == ACT_L);
+    if (st.sighted_pair)
+        bits |= memory_pair(st.sighted_pair, st.sighted);
+    return bits;
 }
 
 /* Bit k-1 set when sensor k sees: S has sensor k's "sees" bit at 1 << (8 - 2k). */
@@ -89,9 +115,9 @@ static uint8_t seen_mask(uint8_t s)
     return (uint8_t)(((s >> 6) & 1) | ((s >> 3) & 2) | (s & 4) | ((s << 3) & 8));
 }
 
-static bool target(uint8_t s)
+static bool target(uint16_t s)
 {
-    return (st.cfg->target_table >> seen_mask(s)) & 1;
+    return (st.cfg->target_table >> seen_mask((uint8_t)s)) & 1;
 }
 
 static uint8_t other(uint8_t side)
@@ -158,6 +184,9 @@ void learner_init(const config_t *cfg)
     st.seen = 0;
     st.last_seen = 0;
     st.line_side = ACT_R;
+    st.side_pair = on(FEAT_SIDE) ? 1 : 0;
+    st.sighted_pair = on(FEAT_SIGHTED) ? (uint8_t)(st.side_pair + 1) : 0;
+    st.sighted = false;
     learner.mode = cfg->boot_mode;
     st.approaching = on(FEAT_APPROACH) && learner.mode == MODE_LEARN_RL;
     st.lost_valid = false;
@@ -177,6 +206,7 @@ void learner_set_mode(uint8_t mode, uint32_t t_ms)
     st.lost_valid = false;
     st.line_side = ACT_R;  /* each start of work mode knows only what it sees */
     st.last_seen = 0;
+    st.sighted = false;
     st.waiting_home = false;
     emit_event(t_ms, EV_MODE, 0, mode, 0);
 }
@@ -188,6 +218,7 @@ void learner_homed(void)
     st.approaching = on(FEAT_APPROACH);
     st.lost_valid = false;
     st.last_seen = 0;
+    st.sighted = false;
 }
 
 static decision_t drive(uint8_t action, uint8_t source)
@@ -198,8 +229,16 @@ static decision_t drive(uint8_t action, uint8_t source)
 
 /* --- DJSM ------------------------------------------------------------------------ */
 
-static uint8_t decide(uint8_t s)
+static uint8_t exact_bits(uint8_t sign, uint16_t s);
+
+static uint8_t decide(uint16_t s)
 {
+    if (on(FEAT_EXACT)) {
+        /* The one action of the (+)examples of exactly S that no (-)example of S contradicts. */
+        uint8_t bits = exact_bits(SIGN_POS, s) & (uint8_t)~exact_bits(SIGN_NEG, s);
+        if (bits && (bits & (bits - 1)) == 0)
+            return word_action(bits);
+    }
     const table_t *hyps = kb_hypotheses(SIGN_POS);
     uint8_t policy = st.cfg->conflict;
     uint16_t best_word = 0;
@@ -208,13 +247,13 @@ static uint8_t decide(uint8_t s)
     uint8_t embedded_n = 0;
     for (uint16_t i = 0; i < hyps->count; i++) {
         uint16_t h = hyps->w[i];
-        uint8_t hs = WORD_S(h);
+        uint16_t hs = WORD_STATE(h);
         if ((hs & s) != hs)
             continue;
         if (policy == CONFLICT_FIRST)
             return word_action(h);
         if (policy == CONFLICT_SPECIFIC) {
-            uint8_t rank = popcount8(hs);
+            uint8_t rank = popcount16(hs);
             if (rank > best_rank) {
                 best_rank = rank;
                 best_word = h;
@@ -236,7 +275,7 @@ static uint8_t decide(uint8_t s)
                 top = votes[a];
         for (uint16_t i = 0; i < hyps->count; i++) {
             uint16_t h = hyps->w[i];
-            uint8_t hs = WORD_S(h);
+            uint16_t hs = WORD_STATE(h);
             if ((hs & s) == hs && votes[word_action(h)] == top)
                 return word_action(h);
         }
@@ -245,7 +284,7 @@ static uint8_t decide(uint8_t s)
         uint8_t pick = rng_below(embedded_n);
         for (uint16_t i = 0; i < hyps->count; i++) {
             uint16_t h = hyps->w[i];
-            uint8_t hs = WORD_S(h);
+            uint16_t hs = WORD_STATE(h);
             if ((hs & s) == hs && pick-- == 0)
                 return word_action(h);
         }
@@ -254,24 +293,24 @@ static uint8_t decide(uint8_t s)
 }
 
 /* C bits of the examples of `sign` stored for exactly S. */
-static uint8_t exact_bits(uint8_t sign, uint8_t s)
+static uint8_t exact_bits(uint8_t sign, uint16_t s)
 {
     const table_t *ex = kb_examples(sign);
     uint8_t bits = 0;
     for (uint16_t i = 0; i < ex->count; i++)
-        if (WORD_S(ex->w[i]) == s)
+        if (WORD_STATE(ex->w[i]) == s)
             bits |= (uint8_t)(ex->w[i] & WORD_C_MASK);
     return bits;
 }
 
 /* C bits of the embedded (-)hypotheses: actions that led nowhere before. */
-static uint8_t invalid_bits(uint8_t s)
+static uint8_t invalid_bits(uint16_t s)
 {
     const table_t *neg = kb_hypotheses(SIGN_NEG);
     uint8_t bits = 0;
     for (uint16_t i = 0; i < neg->count; i++) {
         uint16_t h = neg->w[i];
-        uint8_t hs = WORD_S(h);
+        uint16_t hs = WORD_STATE(h);
         if ((hs & s) == hs)
             bits |= (uint8_t)(h & WORD_C_MASK);
     }
@@ -293,7 +332,7 @@ static const uint8_t *moves(uint8_t *n)
     return ALL_MOVES;
 }
 
-static uint8_t nearest_in(const table_t *words, uint8_t s, uint8_t invalid)
+static uint8_t nearest_in(const table_t *words, uint16_t s, uint8_t invalid)
 {
     uint8_t best_action = 0, best_distance = 99;
     for (uint16_t i = 0; i < words->count; i++) {
@@ -302,7 +341,7 @@ static uint8_t nearest_in(const table_t *words, uint8_t s, uint8_t invalid)
         /* action_bit(0) is undefined in the model (it raises); a stored word always has one. */
         if (invalid & action_bit(action))
             continue;
-        uint8_t distance = popcount8(WORD_S(h) & (uint8_t)~s);
+        uint8_t distance = popcount16(WORD_STATE(h) & (uint16_t)~s & STATE_MASK);
         if (distance < best_distance) {
             best_distance = distance;
             best_action = action;
@@ -311,7 +350,7 @@ static uint8_t nearest_in(const table_t *words, uint8_t s, uint8_t invalid)
     return best_action;
 }
 
-static uint8_t nearest(uint8_t s)
+static uint8_t nearest(uint16_t s)
 {
     uint8_t invalid = invalid_bits(s), n;
     const uint8_t *mv = moves(&n);
@@ -327,11 +366,11 @@ static uint8_t nearest(uint8_t s)
     return action;
 }
 
-static uint8_t draw(uint8_t s)
+static uint8_t draw(uint16_t s)
 {
     uint8_t n;
     const uint8_t *mv = moves(&n);
-    if (s == LINE_LOST && on(FEAT_RETREAT)) {
+    if ((uint8_t)s == LINE_LOST && on(FEAT_RETREAT)) {
         mv = ALL_MOVES;
         n = 4;
     }
@@ -380,7 +419,7 @@ void on_retract(uint8_t sign, uint16_t word)
 }
 
 /* Rules 1-4: S changed from s0 to s1 while `action` was held. */
-static void classify(uint8_t s0, uint8_t action, uint8_t s1, uint32_t t_ms)
+static void classify(uint16_t s0, uint8_t action, uint16_t s1, uint32_t t_ms)
 {
     bool t0 = target(s0), t1 = target(s1);
     uint8_t rule, sign;
@@ -404,15 +443,15 @@ static decision_t send_home(uint32_t t_ms)
 
 static decision_t rule5(uint32_t t_ms)
 {
-    store(SIGN_NEG, make_word((uint8_t)st.hold_s, st.hold_action), 5, t_ms, true);
+    store(SIGN_NEG, make_word((uint16_t)st.hold_s, st.hold_action), 5, t_ms, true);
     clear_hold();
     return send_home(t_ms);
 }
 
 /* Variant patient: a draw that left one off-target state for another is still on its way. */
-static bool on_the_way(uint8_t s, bool random_hold)
+static bool on_the_way(uint16_t s, bool random_hold)
 {
-    return on(FEAT_PATIENT) && random_hold && !target(s) && !target((uint8_t)st.hold_s);
+    return on(FEAT_PATIENT) && random_hold && !target(s) && !target((uint16_t)st.hold_s);
 }
 
 /* Variant crossing_hold: true when a crossing segment decides the side now. */
@@ -488,18 +527,31 @@ static decision_t recover(uint32_t t_ms, bool learning)
     return drive(st.line_side, SRC_RANDOM);
 }
 
-static void hold(uint8_t s, uint8_t action, uint32_t t_ms, uint8_t source)
+static void hold(uint16_t s, uint8_t action, uint32_t t_ms, uint8_t source)
 {
-    st.hold_s = s;
+    st.hold_s = (int16_t)s;  /* a state is 12 bits: it fits */
     st.hold_action = action;
     st.hold_t0 = t_ms;
     st.hold_source = source;
 }
 
+/* What the memory pairs and the reflex keep from earlier ticks (sensors only). */
+static void remember(uint8_t sensors)
+{
+    if (sensors != LINE_LOST)
+        st.sighted = true;
+    if ((on(FEAT_RECOVER) || st.side_pair) && sensors != LINE_LOST)
+        note_side(sensors);
+    else if (on(FEAT_HOLD))
+        st.last_seen &= SEEN_BITS;  /* a hold ends with the line lost; the last pattern stays */
+    else if (on(FEAT_CROSSING))
+        st.last_seen = 0;
+}
+
 decision_t learner_on_sensors(uint32_t t_ms, const uint16_t adc[4])
 {
     learner.t_ms = t_ms;
-    uint8_t s = sensors_update(adc);
+    uint8_t sensors = sensors_update(adc);
     uint8_t mode = learner.mode;
     uint16_t timeout = st.cfg->timeout_ms;
     if (mode == MODE_IDLE || mode == MODE_LEARN_TEACHER)
@@ -507,34 +559,31 @@ decision_t learner_on_sensors(uint32_t t_ms, const uint16_t adc[4])
     if (st.waiting_home)
         return drive(ACT_STOP, SRC_WAITING_HOME);
     bool learning = mode == MODE_LEARN_RL;
-    if (on(FEAT_RECOVER) && s != LINE_LOST)
-        note_side(s);
-    else if (on(FEAT_HOLD))
-        st.last_seen &= SEEN_BITS;  /* a hold ends with the line lost; the last pattern stays */
-    else if (on(FEAT_CROSSING))
-        st.last_seen = 0;
+    remember(sensors);
     if (learning && st.approaching) {
         if (!st.lost_valid) {
             st.lost_valid = true;
             st.lost_t0 = t_ms;
         }
-        if (s == LINE_LOST && age_below(t_ms, st.lost_t0, timeout))
+        if (sensors == LINE_LOST && age_below(t_ms, st.lost_t0, timeout))
             return drive(ACT_F, SRC_RANDOM);
         st.approaching = false;  /* the line is in sight (or F did not find it): learning starts */
         st.lost_valid = false;
     }
+    bool lost = sensors == LINE_LOST;
+    uint16_t s = sensors | memory();  /* from here on S is the whole state, memory pairs included */
     if (st.hold_s >= 0) {
         bool random_hold = st.hold_source == SRC_RANDOM;
         bool judged = learning && (random_hold || on(FEAT_CLOSED));
-        if (s != st.hold_s && on_the_way(s, random_hold)) {
+        if ((int16_t)s != st.hold_s && on_the_way(s, random_hold)) {
             if (age_below(t_ms, st.hold_t0, timeout))
                 return drive(st.hold_action, SRC_RANDOM);
             if (judged)
                 return rule5(t_ms);  /* the timeout ran out on the way to the target */
             clear_hold();
-        } else if (s != st.hold_s) {
+        } else if ((int16_t)s != st.hold_s) {
             if (judged)
-                classify((uint8_t)st.hold_s, st.hold_action, s, t_ms);
+                classify((uint16_t)st.hold_s, st.hold_action, s, t_ms);
             clear_hold();
         } else if (!age_below(t_ms, st.hold_t0, timeout) && (random_hold || on(FEAT_CLOSED))) {
             if (judged && on(FEAT_GOAL) && target(s)) {
@@ -550,7 +599,7 @@ decision_t learner_on_sensors(uint32_t t_ms, const uint16_t adc[4])
             return drive(st.hold_action, SRC_RANDOM);
         }
     }
-    if (on(FEAT_RECOVER) && s == LINE_LOST)
+    if (on(FEAT_RECOVER) && lost)
         return recover(t_ms, learning);
     uint8_t action = decide(s);
     if (action) {
@@ -575,7 +624,9 @@ decision_t learner_on_sensors(uint32_t t_ms, const uint16_t adc[4])
 decision_t learner_on_teach(uint32_t t_ms, const uint16_t adc[4], uint8_t action)
 {
     learner.t_ms = t_ms;
-    uint8_t s = sensors_update(adc);
+    uint8_t sensors = sensors_update(adc);
+    remember(sensors);
+    uint16_t s = sensors | memory();
     if (action != ACT_STOP)
         store(SIGN_POS, make_word(s, action), 0, t_ms, false);  /* report only news */
     return drive(action, SRC_TEACHER);
