@@ -4,8 +4,8 @@ suites that talk to a firmware process run against every backend of it.
 A backend is how the firmware runs as its own process on a serial device: ``model``
 (``python -m firmware_model``) or ``avr`` (the C firmware for the ATmega328P in
 simavr, :mod:`host.avr`).  Tests that take ``firmware_command`` run once per backend,
-one contract over every implementation; the AVR runs are skipped, with one line
-saying why, where its toolchain is missing.
+one contract over every implementation; the AVR runs are left out, with one line
+at the end saying why and how to get them, where its toolchain is missing.
 """
 
 from __future__ import annotations
@@ -39,8 +39,34 @@ def avr_unavailable() -> str | None:
     return _avr_state["why"]
 
 
-def pytest_report_header(config: pytest.Config) -> str:
-    return f"AVR backend: {avr.toolchain_missing() and 'toolchain missing' or 'toolchain present'}"
+def _needs_avr(item: pytest.Item) -> bool:
+    callspec = getattr(item, "callspec", None)
+    backend = callspec.params.get("backend") if callspec is not None else None
+    return backend == "avr" or "avr_built" in getattr(item, "fixturenames", ())
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Without the AVR toolchain its tests are left out and said so once (not one skip
+    line per test): nothing is installed by the tests."""
+    missing = avr.toolchain_missing()
+    if not missing:
+        return
+    left_out = [item for item in items if _needs_avr(item)]
+    if left_out:
+        config.hook.pytest_deselected(items=left_out)
+        items[:] = [item for item in items if not _needs_avr(item)]
+        config.stash[_AVR_LEFT_OUT] = f"{len(left_out)} AVR firmware tests skipped: {missing} not installed; " \
+                                      f"{avr.INSTALL_HINT}"
+
+
+_AVR_LEFT_OUT = pytest.StashKey[str]()
+
+
+def pytest_terminal_summary(terminalreporter: pytest.TerminalReporter, exitstatus: int,
+                            config: pytest.Config) -> None:
+    line = config.stash.get(_AVR_LEFT_OUT, None)
+    if line:
+        terminalreporter.write_line(line)
 
 
 @pytest.fixture(scope="session")
