@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import argparse
 import os
+import shutil
 import signal
 import sys
+import tempfile
 from collections.abc import Sequence
 
 import serial
@@ -28,17 +30,42 @@ def build_parser(prog: str = "python -m firmware_model") -> argparse.ArgumentPar
     return p
 
 
+def _open_error(exc: BaseException) -> str:
+    """Why pyserial could not open the port, once (its text repeats the OS error's)."""
+    for cause in (exc.__cause__, exc.__context__):
+        if isinstance(cause, OSError) and cause.strerror and not isinstance(cause, serial.SerialException):
+            return cause.strerror
+        if cause is not None and len(cause.args) == 2 and isinstance(cause.args[1], str):
+            return f"not a serial device ({cause.args[1]})"  # termios.error: a file that is no tty
+    return str(exc)
+
+
+def _capacity_in(path: str) -> tuple[int, ...]:
+    """The table capacities of the config in the flash file at ``path``, which stays as it is.
+
+    Opening a flash file formats it when it is short, so the map is read from a copy."""
+    with tempfile.TemporaryDirectory(prefix="djsm-fw-") as tmp:
+        copy = os.path.join(tmp, "robot.flash")
+        shutil.copyfile(path, copy)
+        flash = Flash(copy)
+        try:
+            return tuple(flash.load_config().config.capacity)
+        finally:
+            flash.close()
+
+
 def main(argv: Sequence[str] | None = None, prog: str = "python -m firmware_model") -> int:
     args = build_parser(prog).parse_args(argv)
     if args.memory_map:
         capacity = FirmwareConfig().capacity
         if os.path.exists(args.flash):  # the map of the config in that flash, else the defaults
             try:
-                flash = Flash(args.flash)
-                capacity = flash.load_config().config.capacity
-                flash.close()
+                capacity = _capacity_in(args.flash)
             except FirmwareError as exc:
                 print(f"error: {exc}", file=sys.stderr)
+                return 2
+            except OSError as exc:
+                print(f"error: cannot read flash file {args.flash}: {exc.strerror}", file=sys.stderr)
                 return 2
         print(mm.format_map(capacity))
         return 0
@@ -48,21 +75,41 @@ def main(argv: Sequence[str] | None = None, prog: str = "python -m firmware_mode
     try:
         port = serial.serial_for_url(args.port, baudrate=args.baud, timeout=0.05)
     except (serial.SerialException, ValueError) as exc:
-        print(f"error: cannot open port {args.port}: {exc}", file=sys.stderr)
+        print(f"error: cannot open port {args.port}: {_open_error(exc)}", file=sys.stderr)
         return 2
-    stop = []
+    stop: list[int] = []
     for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.append(True))
+        signal.signal(sig, lambda signum, _frame: stop.append(signum))
+    size_before = os.path.getsize(args.flash) if os.path.isfile(args.flash) else None
     try:
         board = Board(SerialLine(port), args.flash)
+        _say(f"serving port {args.port} with flash file {args.flash}{_flash_change(size_before)}; "
+             "stop with Ctrl-C")
         board.run(lambda: bool(stop))
     except FirmwareError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except serial.SerialException as exc:
         # The other end went away (pty closed): a board without a host just stops.
-        print(f"firmware: port closed ({exc})", file=sys.stderr)
+        _say(f"port closed ({exc})")
         return 0
     finally:
         port.close()
+    why = f"by {signal.Signals(stop[0]).name}" if stop else "(the host went away)"
+    _say(f"stopped {why}; flash file {args.flash} kept")
     return 0
+
+
+def _say(text: str) -> None:
+    # stderr: stdout stays free for what a script might read (the memory map).
+    print(f"firmware: {text}", file=sys.stderr, flush=True)
+
+
+def _flash_change(size_before: int | None) -> str:
+    """What boot did to the flash file, for the line that says it is served."""
+    if size_before is None:
+        return f" (created: {mm.EEPROM_TOTAL} bytes, the factory config)"
+    if size_before != mm.EEPROM_TOTAL:
+        return (f" (it was {size_before} bytes, not {mm.EEPROM_TOTAL}: formatted to {mm.EEPROM_TOTAL}, "
+                "the readable regions kept)")
+    return ""

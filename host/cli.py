@@ -9,6 +9,7 @@ from collections.abc import Sequence
 from .commands import (baseline, bench, config, evaluate, firmware, flash, kb, replay, report, results, run, sweep,
                        variants, view, vport)
 from .errors import HostError
+from .outputs import check_outputs
 from .presets import canonical
 
 COMMANDS = (run, sweep, variants, bench, firmware, config, flash, kb, replay, report, view, evaluate, baseline, results, vport)
@@ -30,6 +31,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if getattr(args, "variant", None) is not None:
             # One spelling from here on: what the run reports and the store keys it by.
             args.variant = canonical(args.variant)
+        check_outputs(args)  # before any work: a run must not end by failing to write its JSON
         return int(args.handler(args))
     except HostError as exc:
         print(f"djsm {args.command}: error: {exc}", file=sys.stderr)

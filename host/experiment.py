@@ -33,12 +33,12 @@ from protocol import (
 )
 from protocol.config_image import IMAGE_SIZE
 from protocol.words import format_word
-from sim import EdgeFollower, LineWorld, Observation, SimError, Track, WorldConfig, load_track
-from sim.evaluation import OFF_LINE_WIDTHS, evaluation_starts
+from sim import EdgeFollower, EvaluationError, LineWorld, Observation, SimError, Track, WorldConfig, load_track
+from sim.evaluation import OFF_LINE_WIDTHS, V1, V2, evaluation_starts
 
 from . import avr, flasher
 from .errors import LinkError, UsageError
-from .evaluation import evaluate_controller, time_limit_s, verdicts
+from .evaluation import evaluate_controller, teacher_seconds, time_limit_s, verdicts
 from .firmware_process import FirmwareProcess, InProcessFirmware
 from .link import Link
 from .presets import DEFAULT, Variant, parse_variant, variant_of_bits
@@ -102,8 +102,9 @@ class RunSpec:
             raise UsageError(f"mode {self.mode!r} is not one of {', '.join(RUN_MODES)}")
         if not 0 <= self.seed <= 0xFFFFFFFF:
             raise UsageError(f"seed {self.seed} out of range 0..4294967295")
-        self.firmware_config().validate()
-        self.load_track()
+        config = self.firmware_config()
+        config.validate()
+        check_teacher_laps(self.load_track(), config, self.track)
 
 
 def _choice(what: str, name: str, enum: Any) -> int:
@@ -116,6 +117,22 @@ def _choice(what: str, name: str, enum: Any) -> int:
 
 def move_pwm(config: FirmwareConfig) -> dict[str, tuple[int, int]]:
     return dict(zip("FBLR", config.pwm))
+
+
+def check_teacher_laps(track: Track, config: FirmwareConfig, source: str) -> None:
+    """UsageError for a track the built-in teacher cannot lap with ``config``'s moves.
+
+    DESIGN section 5 refuses such a track before training: the evaluation's time limit
+    is a multiple of the teacher's time, so without it nothing can be judged.  The
+    answer is cached, so the evaluation that follows does not drive the laps again."""
+    try:
+        for criteria in (V2, V1):
+            teacher_seconds(track, config, criteria)
+    except EvaluationError as exc:
+        raise UsageError(
+            f"track {source} is refused: {exc}; a track must be one the built-in teacher can follow "
+            "for 2 laps (a line its sensors see, corners it can turn)"
+        ) from exc
 
 
 def evaluation_limit_s(track: Track, config: FirmwareConfig) -> float:
@@ -316,17 +333,23 @@ def firmware_json(hello: Hello, status: Telemetry, session: Session) -> dict[str
 
 def run_experiment(spec: RunSpec, where: str = "subprocess", flash: str | None = None,
                    on_tick: TickCallback | None = None, world_config: WorldConfig = WorldConfig(),
-                   attach: Callable[[Link], None] | None = None, avr_stats: str | None = None) -> dict[str, Any]:
+                   attach: Callable[[Link], None] | None = None,
+                   before_upload: Callable[[Link], None] | None = None,
+                   avr_stats: str | None = None) -> dict[str, Any]:
     """Configure the firmware, train, evaluate; the JSON of DESIGN section 6.
 
     ``attach`` is called with the link before its first frame, for observers such as
-    a log that taps every frame; ``avr_stats`` as for :func:`firmware_link`.
+    a log that taps every frame; ``before_upload`` just before the run's config
+    replaces the robot's (to read what it replaces); ``avr_stats`` as for
+    :func:`firmware_link`.
     """
     spec.check()
     config = spec.firmware_config()
     track = spec.load_track()
     wall0 = time.perf_counter()
     with firmware_link(where, flash, attach, avr_stats) as link:
+        if before_upload is not None:
+            before_upload(link)
         hello = flasher.upload(link, config)
         link.command(KbClear())
         world = LineWorld(track, world_config)
@@ -382,12 +405,14 @@ def run_experiment(spec: RunSpec, where: str = "subprocess", flash: str | None =
 
 def evaluate_only(where: str = "subprocess", flash: str | None = None, track_name: str = DEFAULT_TRACK,
                   seed: int = 1, on_tick: TickCallback | None = None, world_config: WorldConfig = WorldConfig(),
-                  attach: Callable[[Link], None] | None = None) -> dict[str, Any]:
+                  attach: Callable[[Link], None] | None = None,
+                  check: Callable[[Link], None] | None = None) -> dict[str, Any]:
     """DESIGN section 5 on what the robot already knows: its own config, no upload, no learning.
 
     ``where`` as for :func:`firmware_link`; with ``flash`` the firmware boots from that
-    file.  ``seed`` seeds the simulated sensors' noise.  The ``evaluation`` block is
-    the one :func:`run_experiment` writes.
+    file.  ``seed`` seeds the simulated sensors' noise.  ``check`` sees the link once
+    the robot's config is read, before the evaluation, and may refuse it by raising.
+    The ``evaluation`` block is the one :func:`run_experiment` writes.
     """
     try:
         track = load_track(track_name)
@@ -402,6 +427,9 @@ def evaluate_only(where: str = "subprocess", flash: str | None = None, track_nam
             config = FirmwareConfig.from_image(image)
         except ConfigImageError as exc:
             raise LinkError(f"the robot's config does not parse: {exc}") from exc
+        check_teacher_laps(track, config, track_name)
+        if check is not None:
+            check(link)
         world = LineWorld(track, world_config)
         world.reset(seed=seed)
         session = Session(link, world, track)

@@ -12,6 +12,8 @@ from protocol.config_image import IMAGE_SIZE
 from .. import config_file, flasher, kb_tools
 from ..errors import LinkError, UsageError
 from ..log import add_log_options, open_session_log
+from ..outputs import OutputPath
+from .common import warn_flash
 
 NAME = "config"
 HELP = "the robot's config file: init, build (to .bin / .hex), show (read back from a robot)"
@@ -20,14 +22,15 @@ HELP = "the robot's config file: init, build (to .bin / .hex), show (read back f
 def register(p: argparse.ArgumentParser) -> None:
     sub = p.add_subparsers(dest="config_command", required=True, metavar="{init,build,show}")
     init = sub.add_parser("init", help="write the defaults (djsm run's variant) as a documented config file",
-                          description="Write the defaults (the factory image's, with djsm run's variant) as a documented TOML config file.")
-    init.add_argument("-o", "--output", metavar="FILE", help="write to FILE (default: print)")
+                          description="Write the defaults (the factory image's, with djsm run's variant) as a "
+                                      "documented TOML config file.")
+    init.add_argument("-o", "--output", metavar="FILE", action=OutputPath, help="write to FILE (default: print)")
     init.set_defaults(config_handler=_init)
 
     build = sub.add_parser("build", help="check a config file and compile it to the binary image",
                            description="Check a TOML config file and compile it to the binary config image.")
     build.add_argument("file", metavar="FILE", help="the TOML config file")
-    build.add_argument("-o", "--output", metavar="OUT", required=True,
+    build.add_argument("-o", "--output", metavar="OUT", required=True, action=OutputPath,
                        help="OUT.bin (the raw image) or OUT.hex (Intel HEX, the image at address 0)")
     build.set_defaults(config_handler=_build)
 
@@ -89,4 +92,5 @@ def _show(args: argparse.Namespace) -> int:
         "Every key, its unit and range: docs/config.md.",
     )
     sys.stdout.write(config_file.format_config(config, header))
+    warn_flash(NAME, where, kb_tools.flash_problems(found), strict=False)
     return 0

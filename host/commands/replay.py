@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ..dashboard import Dashboard, plain_line
+from ..log import check_log
 from ..replay import replay
 
 NAME = "replay"
@@ -12,13 +13,14 @@ HELP = "show a session log on the live dashboard"
 
 
 def register(p: argparse.ArgumentParser) -> None:
-    p.add_argument("log", metavar="LOG", help="a session log (JSON Lines) written by djsm")
+    p.add_argument("log", metavar="LOG", help="a session log written by djsm (JSON Lines, plain or .jsonl.gz)")
     p.add_argument("--speed", type=float, default=1.0,
                    help="seconds of the session per second of wall time; 0 = as fast as possible (default 1)")
 
 
 def main(args: argparse.Namespace) -> int:
-    with Dashboard(keep=True) as dashboard:
+    check_log(args.log)  # not a log: the error report gives, before any panel is drawn
+    with Dashboard(keep=True, replay=True) as dashboard:
         state = replay(args.log, dashboard, args.speed)
     if dashboard.plain:
         print(plain_line(state))
