@@ -49,6 +49,7 @@ firmware: $(AVR_OUT)/djsm.elf $(AVR_OUT)/djsm.hex $(AVR_OUT)/djsm-simavr $(AVR_O
 	@$(AVR_SRC_DIR)/check_size.sh $(AVR_OUT)/djsm.elf $(AVR_OUT)/stack.json
 
 $(AVR_OUT)/djsm.elf: $(AVR_SRCS) $(AVR_HDRS)
+	@echo "make: compiling the AVR firmware for the $(AVR_MCU)"
 	@mkdir -p $(AVR_OUT)
 	avr-gcc $(AVR_CFLAGS) -o $@ $(AVR_SRCS) $(AVR_LDFLAGS)
 
@@ -56,12 +57,14 @@ $(AVR_OUT)/djsm.hex: $(AVR_OUT)/djsm.elf
 	avr-objcopy -R .mmcu -R .eeprom -O ihex $< $@
 
 $(AVR_OUT)/djsm-simavr: $(SIMHOST_SRC)
+	@echo "make: compiling the simavr host program"
 	@mkdir -p $(AVR_OUT)
 	gcc -O2 -std=gnu99 -Wall -Wextra -Werror -o $@ $< $$(pkg-config --cflags --libs simavr) -lelf
 
 # The deepest stack over a recorded workload that runs every handler (stack_workload.bin,
 # made by gen_workload.py from the model): measured, not estimated.
 $(AVR_OUT)/stack.json: $(AVR_OUT)/djsm.elf $(AVR_OUT)/djsm-simavr $(AVR_SRC_DIR)/stack_workload.bin
+	@echo "make: measuring the stack over the recorded workload in simavr"
 	$(AVR_OUT)/djsm-simavr --replay $(AVR_SRC_DIR)/stack_workload.bin --flash $(AVR_OUT)/stack.flash \
 	    --stats $@ $(AVR_OUT)/djsm.elf
 	@rm -f $(AVR_OUT)/stack.flash
