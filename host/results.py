@@ -301,7 +301,9 @@ def example_tables(runs: Sequence[dict[str, Any]], count: int = 3) -> str:
 # --- figures -------------------------------------------------------------------------
 
 
-def figure_good_rates(groups: dict[tuple[str, ...], list[dict[str, Any]]], path: Path, title: str) -> None:
+def figure_good_rates(groups: dict[tuple[str, ...], list[dict[str, Any]]], path: Path, title: str,
+                      controls: dict[tuple[str, ...], list[dict[str, Any]]] | None = None) -> None:
+    """Good rate per group, each beside its untrained control and its earlier verdict."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -309,14 +311,21 @@ def figure_good_rates(groups: dict[tuple[str, ...], list[dict[str, Any]]], path:
 
     labels = [" / ".join(k) for k in groups]
     rates = [summarise(v)["good_rate"] * 100 for v in groups.values()]
-    fig, ax = plt.subplots(figsize=(8, 0.35 * len(labels) + 1.2))
-    ax.barh(range(len(labels)), rates, color="#3b7dd8")
-    ax.set_yticks(range(len(labels)), labels, fontsize=8)
+    earlier = [100 * summarise(v)["good_v1"] / max(1, len(v)) for v in groups.values()]
+    fig, ax = plt.subplots(figsize=(8, 0.45 * len(labels) + 1.6))
+    y = list(range(len(labels)))
+    ax.barh([k - 0.27 for k in y], rates, height=0.27, color="#3b7dd8", label="good (DESIGN section 5)")
+    if controls is not None:
+        ctl = [summarise(controls.get(k, []))["good_rate"] * 100 for k in groups]
+        ax.barh(y, ctl, height=0.27, color="#888888", label="untrained control (must be 0)")
+    ax.barh([k + 0.27 for k in y], earlier, height=0.27, color="#e0a030", label="good, earlier definition")
+    ax.set_yticks(y, labels, fontsize=8)
     ax.invert_yaxis()
     ax.set_xlim(0, 100)
     ax.axvline(95, color="#c33", lw=1, ls="--")
-    ax.set_xlabel("good runs, %")
+    ax.set_xlabel("runs, %")
     ax.set_title(title)
+    ax.legend(fontsize="x-small", loc="lower right", framealpha=0.9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -527,11 +536,12 @@ def _page(plan: Plan, runs: dict[str, list[dict[str, Any]]], fig_dir: Path, base
     abl, abl_c = grouped("ablation", "variant", "target")
     gen, gen_c = grouped("generalisation", *head)
     teacher, teacher_c = grouped("teacher", *head)
-    figure_good_rates({**repro, **rec, **reflex}, fig_dir / "good_rate.png", "good runs (DESIGN section 5)")
+    figure_good_rates({**repro, **rec, **reflex}, fig_dir / "good_rate.png", "good runs (DESIGN section 5)",
+                      {**repro_c, **rec_c, **reflex_c})
     figure_training(group(runs["reproduction"] + runs["recommended"], "variant", "target"), fig_dir / "training.png")
     if abl:
         figure_good_rates(abl, fig_dir / "ablation.png", f"one idea at a time ({plan.tracks[0]}, "
-                                                         f"{plan.ablation_seeds} seeds)")
+                                                         f"{plan.ablation_seeds} seeds)", abl_c)
     lines = [
         "# Results",
         "",

@@ -109,7 +109,7 @@ OTHERS = [
     ("jsm_v1+patient", ConflictPolicy.RANDOM, "P2 AND NOT P3"),
     ("reflex_v1+crossing+eager", ConflictPolicy.SPECIFIC, "(P2 | P3)"),
     # Memory pairs in the state and the exact example first.
-    ("default+side+sighted+exact", ConflictPolicy.SPECIFIC, "P2"),
+    ("reflex_v2+side+sighted+exact", ConflictPolicy.SPECIFIC, "P2"),
     ("paper+side+exact", ConflictPolicy.VOTE, "P2"),
     ("jsm_v1+sighted+wide+side", ConflictPolicy.FIRST, "P1 OR P2"),
 ]

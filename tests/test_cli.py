@@ -26,7 +26,7 @@ def test_run_prints_the_paper_table_and_writes_json(tmp_path: Path) -> None:
     out = tmp_path / "run.json"
     p = djsm("run", "--seed", "5", "--track", RING, "--max-train-s", "40", "--json", str(out))
     assert p.returncode == 0, p.stderr
-    assert re.search(r"^\s+11223344 FBLR$", p.stdout, re.M)
+    assert re.search(r"^\s+11223344 (HH )?FBLR$", p.stdout, re.M)  # the default prints its memory pair
     assert re.search(r"^\(\+\)", p.stdout, re.M) and re.search(r"^\(-\)", p.stdout, re.M)
     data = json.loads(out.read_text())
     assert re.search(rf"^result\s+{data['result']}$", p.stdout, re.M)

@@ -69,7 +69,7 @@ def test_readme_example_block_is_a_stored_run_of_djsm_run() -> None:
     store = RunStore(ROOT / "docs" / "results" / "runs.jsonl")
     runs = {"recommended": run_study(study, store, 1, lambda _: None, run=False)}
     example = readme_example(runs)
-    assert example is not None and "11223344 FBLR" in example
+    assert example is not None and re.search(r"11223344 (\w\w )?FBLR", example)
     assert read_block(README.read_text(), "example") == example, \
         "README is out of step with docs/results: run djsm results --readme"
 

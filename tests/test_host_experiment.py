@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import re
+
 from pathlib import Path
 
 import pytest
 
 from host.errors import UsageError
+from host.kb_table import memory_of
 from host.experiment import RunSpec, evaluation_limit_s, move_pwm, run_experiment
 from protocol import FirmwareConfig
 from protocol.words import parse_word
@@ -40,8 +43,10 @@ def test_json_has_the_contract_keys() -> None:
     assert {"frames_tx", "frames_rx", "bytes_tx", "bytes_rx", "crc_errors", "dropped_frames"} <= r["link"].keys()
     assert {"ram_used", "eeprom_used"} <= r["firmware"].keys()
     assert r["firmware"]["ram_used"] <= 2048 and r["firmware"]["eeprom_used"] <= 1024
+    # The paper's SSSSSSSS CCCC, with the variant's memory pairs between (DESIGN section 4).
+    pairs = len(memory_of(r))
     for w in r["positive"] + r["negative"]:
-        assert len(w) == 13 and w[8] == " "
+        assert re.fullmatch(r"[01]{8} " + (r"[01]{%d} " % (2 * pairs) if pairs else "") + r"[01]{4}", w), w
         parse_word(w)
     assert (r["result"] == "good") == (r["evaluation"]["starts_passed"] == 4)
     assert r["training"]["examples_pos"] == len(r["examples"]["positive"])
@@ -132,8 +137,8 @@ def test_a_teacher_run_reports_its_match() -> None:
 
 
 def test_lap_budget_counts_the_way_to_a_home_once() -> None:
-    # The default on corners, seed 67: its lap budget runs out on the tick of its one home.
-    r = run_experiment(RunSpec(seed=67, track="corners"), where="inprocess")
+    # reflex_v2 (the default when this was found) on corners, seed 67: its lap budget runs out on the tick of its one home.
+    r = run_experiment(RunSpec(seed=67, track="corners", variant="reflex_v2"), where="inprocess")
     training = r["training"]
     assert training["homes"] == 1 and not training["complete"]
     assert 1.99 <= training["laps"] <= 2.01, training  # counted twice, it stopped at 1.3 and said 3.8
