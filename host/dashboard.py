@@ -12,6 +12,7 @@ import collections
 import dataclasses
 import sys
 import time
+from collections.abc import Sequence
 from typing import Any, TextIO
 
 from rich.console import Console, Group, RenderableType
@@ -22,7 +23,7 @@ from rich.text import Text
 
 from protocol import Action, Source
 from protocol.limits import BITS_PER_BYTE_8N1, DEFAULT_BAUD
-from protocol.words import ACTION_HEADER, SENSOR_HEADER
+from protocol.words import ACTION_HEADER, MEMORY_HEADERS, SENSOR_HEADER
 from sim.evaluation import EVALUATION_STARTS
 
 from .log import Record
@@ -94,11 +95,20 @@ class DashboardState:
     _last_drive_ms: int | None = None
     _last_sensors_ms: int | None = None
     _robot_s: float = 0.0
+    #: Host time (the records' ``t``) of the first and the last record.
+    _t0: float | None = None
+    _t1: float = 0.0
+    #: Robot time and laps of the last pose before the world was reset.
+    _before_reset: tuple[int, float] | None = None
     _window: collections.deque[tuple[float, int, int]] = dataclasses.field(
         default_factory=lambda: collections.deque(maxlen=UTILISATION_TICKS + 1))
 
     def apply(self, r: Record) -> None:
         kind = r["rec"]
+        if "t" in r:
+            if self._t0 is None:
+                self._t0 = float(r["t"])
+            self._t1 = float(r["t"])
         if kind == "frame":
             self._frame(r)
         elif kind == "pose":
@@ -153,6 +163,8 @@ class DashboardState:
         else:
             return  # a repeat of the same tick
         self._last_sensors_ms = t_ms
+        if t_ms < self.robot_ms:  # the world was reset for a new phase or start
+            self._before_reset = (self.robot_ms, self.laps)
         self.robot_ms = t_ms
         link = self.link
         window = self._window
@@ -197,6 +209,14 @@ class DashboardState:
         elif name == "home":
             self.recent.append(f"HOME at {r['robot_ms'] / 1000:.1f} s (rule 5)")
         elif name == "phase":
+            # The pose at the reset for the next phase may come first: report the one before.
+            ms, laps = self._before_reset if self._before_reset is not None else (self.robot_ms, self.laps)
+            self._before_reset = None
+            if self.phase == "evaluation":
+                # Evaluation learns nothing: its news is how each start went.
+                self.recent.append(f"start {self.start + 1}: {laps:+.2f} laps in {ms / 1000:.1f} s")
+            elif self.phase == "training":
+                self.recent.append(f"training over at {ms / 1000:.1f} s, {laps:+.2f} laps")
             self.phase, self.start = r["phase"], r["start"]
         elif name == "link":
             link = self.link
@@ -220,6 +240,24 @@ class DashboardState:
         """Robot time of the whole session so far (every phase and start), s."""
         return self._robot_s
 
+    def left_s(self) -> float | None:
+        """At most this much robot time is left of a run (the training budget, then each
+        start's time limit), s; None when the run's budgets are not known."""
+        spec, limit = self.meta.get("spec") or {}, self.meta.get("start_limit_s")
+        if limit is None or "max_train_s" not in spec or self.phase not in ("training", "evaluation"):
+            return None
+        now = self.robot_ms / 1000.0
+        if self.phase == "training":
+            return max(0.0, spec["max_train_s"] - now) + EVALUATION_STARTS * limit
+        return max(0.0, limit - now) + (EVALUATION_STARTS - 1 - self.start) * limit
+
+    def wall_left_s(self) -> float | None:
+        """:meth:`left_s` in wall time at the pace the session has kept so far."""
+        left = self.left_s()
+        if left is None or self._t0 is None or self._robot_s <= 0:
+            return None
+        return left * (self._t1 - self._t0) / self._robot_s
+
 
 # --- rendering ----------------------------------------------------------------------------
 
@@ -236,9 +274,11 @@ def _sensor_marks(adc: tuple[int, ...]) -> Text:
     return text
 
 
-def _kb_text(pos: list[str], neg: list[str]) -> Text:
-    """The paper's table: ``11223344 FBLR`` header, (+) rows then (-) rows."""
-    text = Text(f"{'':<12}{SENSOR_HEADER} {ACTION_HEADER}\n", style="bold")
+def _kb_text(pos: list[str], neg: list[str], memory: Sequence[str] = ()) -> Text:
+    """The paper's table: ``11223344 FBLR`` header (``11223344 LL FBLR`` with memory
+    pairs), (+) rows then (-) rows."""
+    pairs = "".join(MEMORY_HEADERS[m] for m in memory)
+    text = Text(f"{'':<12}{SENSOR_HEADER} {pairs + ' ' if pairs else ''}{ACTION_HEADER}\n", style="bold")
     for sign, words in (("(+)", pos), ("(-)", neg)):
         if not words:
             text.append(f"{sign:<12}(none)\n", style="dim")
@@ -270,9 +310,13 @@ def render(s: DashboardState, replay: bool = False) -> RenderableType:
     left.add_row("mode", s.mode or "-")
     left.add_row("robot time", f"{s.robot_ms / 1000:.1f} s (session {s.robot_s:.1f} s, {s.ticks} ticks)")
     left.add_row("laps", f"{s.laps:+.2f}   {s.cross_m * 100:.1f} cm off the line")
+    left.add_row("left", _left_text(s))
     left.add_row("examples", f"+{s.examples_pos}  -{s.examples_neg}   ({s.duplicates} known again)")
-    left.add_row("hypotheses", f"+{s.hypotheses_pos}  -{s.hypotheses_neg}"
-                 + (f"   ({s.retracted} retracted)" if s.retracted else ""))
+    # What the tables hold now; what was formed and retracted beside it, so the count
+    # agrees with the knowledge base shown on the right.
+    left.add_row("hypotheses", f"+{len(s.kb_pos)}  -{len(s.kb_neg)}"
+                 + (f"   ({s.hypotheses_pos + s.hypotheses_neg} formed, {s.retracted} retracted)"
+                    if s.retracted else ""))
     rules = "  ".join(f"{'T' if k == 0 else k}:{n}" for k, n in sorted(s.rules.items())) or "-"
     left.add_row("rules", rules)
     left.add_row("homes", f"{s.homes}   unknown states {s.unknown_states}"
@@ -283,7 +327,7 @@ def render(s: DashboardState, replay: bool = False) -> RenderableType:
     left.add_row("", f"{link.bad_frames} bad, {link.crc_errors} CRC errors, {link.dropped_frames} dropped, "
                      f"{link.retries} retries, {link.nacks} NACKs")
     left.add_row("", f"{link.utilisation * 100:.1f} % of {s.baud} baud (busier direction)")
-    right = Group(Text("knowledge base", style="bold"), _kb_text(s.kb_pos, s.kb_neg),
+    right = Group(Text("knowledge base", style="bold"), _kb_text(s.kb_pos, s.kb_neg, s.meta.get("memory", ())),
                   Text("\nrecent", style="bold"), Text("\n".join(s.recent) or "-", style="dim"))
     body = Table.grid(padding=(0, 4))
     body.add_column()
@@ -297,11 +341,20 @@ def render(s: DashboardState, replay: bool = False) -> RenderableType:
     return Panel(body, title=title, title_align="left", expand=False)
 
 
+def _left_text(s: DashboardState) -> str:
+    """What is left of the run, as an upper bound: a start that makes its laps ends early."""
+    left, wall = s.left_s(), s.wall_left_s()
+    if left is None:
+        return "-"
+    return f"at most {left:.0f} s of robot time left" + (f" (about {wall:.0f} s here)" if wall is not None else "")
+
+
 def plain_line(s: DashboardState) -> str:
     """One progress line for output that is not a terminal."""
+    left = s.left_s()
     return (f"{_where(s):<10} t={s.robot_ms / 1000:7.1f}s laps={s.laps:+6.2f} "
-            f"examples +{s.examples_pos}/-{s.examples_neg} hypotheses +{s.hypotheses_pos}/-{s.hypotheses_neg} "
-            f"homes {s.homes}")
+            f"examples +{s.examples_pos}/-{s.examples_neg} hypotheses +{len(s.kb_pos)}/-{len(s.kb_neg)} "
+            f"homes {s.homes}" + (f", {_left_text(s)}" if left is not None else ""))
 
 
 class Dashboard:

@@ -295,6 +295,7 @@ class SessionLog:
         self._ticks_since_pose = 0
         self._pose_next = True
         self._homes = 0
+        self._pairs = 0
         self._closed = False
         header = {
             "rec": "header",
@@ -343,6 +344,8 @@ class SessionLog:
         """What the session is about (spec, track, config), once it is known."""
         now = time.perf_counter()
         record = {"rec": "meta", "t": round(now - self._t0, 6), **fields}
+        # Words print with the variant's memory pairs (SSSSSSSS MM CCCC) once they are known.
+        self._pairs = len(fields.get("memory", ())) if "memory" in fields else self._pairs
         self._preamble.append(record)
         self._emit(record, now)
 
@@ -406,12 +409,12 @@ class SessionLog:
                 rec["mode"] = _enum_name(Mode, msg.rule)
             elif kind == EventKind.TABLE_FULL:
                 rec["table"] = _enum_name(KbTable, msg.rule)
-                rec["word"] = format_word(msg.word)
+                rec["word"] = format_word(msg.word, self._pairs)
             else:
                 rec["sign"] = _SIGNS.get(msg.sign, str(msg.sign))
                 if kind in (EventKind.EXAMPLE, EventKind.DUPLICATE):
                     rec["rule"] = msg.rule
-                rec["word"] = format_word(msg.word)
+                rec["word"] = format_word(msg.word, self._pairs)
             return rec
         if isinstance(msg, Home):
             return {"event": "home", "robot_ms": msg.t_ms, "reason": msg.reason, "rule": 5}

@@ -192,3 +192,43 @@ def test_no_display_is_an_error_not_an_empty_run(display: str | None, argv: list
     assert got.err.startswith(f"djsm {argv[0]}: error: no display is available for the live view (")
     assert got.err.rstrip("\n").endswith("set SDL_VIDEODRIVER=dummy to draw into memory")
     assert "laps" not in got.out and "training" not in got.out  # nothing was driven
+
+
+def _pose(t: float, phase: str, start: int, robot_ms: int, laps: float) -> dict[str, Any]:
+    return {"rec": "pose", "t": t, "phase": phase, "start": start, "robot_ms": robot_ms, "x": 0, "y": 0,
+            "theta": 0, "laps": laps, "cross_m": 0, "home": False}
+
+
+def test_the_panel_says_what_is_left_and_how_each_start_went() -> None:
+    state = DashboardState()
+    state.apply({"rec": "meta", "t": 0.0, "baud": 115200, "control_period_ms": 10,
+                 "spec": {"max_train_s": 300.0}, "start_limit_s": 60.0})
+    assert state.left_s() is None, "nothing is known before the run starts"
+    state.apply(_event("phase", phase="training", start=0))
+    state.apply(_pose(0.0, "training", 0, 0, 0.0))
+    assert state.left_s() == 300.0 + 4 * 60.0
+    for ms in range(10, 100_001, 10):  # 100 s of training in 10 s of host time
+        state.apply({"rec": "frame", "t": ms / 10_000, "dir": "tx", "type": "SENSORS", "seq": 0, "n": 18,
+                     "fields": {"t_ms": ms, "adc": [0, 0, 0, 0]}})
+    state.apply(_pose(10.0, "training", 0, 100_000, 1.2))
+    assert state.left_s() == 200.0 + 240.0 and abs(state.wall_left_s() - 44.0) < 0.5  # type: ignore[operator]
+    state.apply(_event("phase", phase="evaluation", start=0))
+    assert state.recent[-1] == "training over at 100.0 s, +1.20 laps"
+    state.apply(_pose(11.0, "evaluation", 0, 30_000, -2.0))
+    state.apply(_event("phase", phase="evaluation", start=1))
+    assert state.recent[-1] == "start 1: -2.00 laps in 30.0 s", "evaluation's news are its starts"
+    state.apply(_pose(11.0, "evaluation", 1, 0, 0.0))
+    assert state.left_s() == 3 * 60.0
+    assert "at most 180 s of robot time left" in plain_line(state)
+
+
+def test_hypothesis_counts_agree_with_the_knowledge_base_shown() -> None:
+    state = _state()
+    for word in ("01000000 0010", "00000100 0001"):
+        state.apply(_event("hypothesis", robot_ms=20, sign="+", word=word))
+    state.apply(_event("retracted", robot_ms=30, sign="+", word="01000000 0010"))
+    assert state.kb_pos == ["00010000 0010", "00000100 0001"]
+    console = Console(record=True, width=140, file=io.StringIO(), color_system=None)
+    console.print(render(state))
+    assert "+2  -0   (3 formed, 1 retracted)" in console.export_text()
+    assert "hypotheses +2/-0" in plain_line(state)

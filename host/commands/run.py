@@ -18,7 +18,7 @@ from sim import Observation
 from .. import config_file, kb_tools
 from ..dashboard import Dashboard
 from ..errors import HostError, LinkError
-from ..experiment import TickCallback, run_experiment
+from ..experiment import TickCallback, evaluation_limit_s, run_experiment
 from ..kb_table import format_run_kb, summary_line
 from ..link import Link
 from ..log import add_log_options, open_session_log
@@ -116,7 +116,10 @@ def main(args: argparse.Namespace) -> int:
     flash_size = Path(args.flash).stat().st_size if args.flash and Path(args.flash).is_file() else None
     with open_session_log(args, NAME) as log:
         log.meta(spec=dataclasses.asdict(spec), where=where, track=track.to_dict(), baud=DEFAULT_BAUD,
-                 control_period_ms=spec.firmware_config().control_period_ms)
+                 control_period_ms=spec.firmware_config().control_period_ms,
+                 # The longest an evaluation start may take: the dashboard's bound of what is left.
+                 start_limit_s=round(evaluation_limit_s(track, spec.firmware_config()), 3),
+                 memory=list(spec.variant_set().memory))
 
         def compare(link: Link) -> None:
             # A robot flashed by hand (djsm flash) loses its settings to the run's: say which.
