@@ -8,7 +8,6 @@ method at each budget, and how much simulated time each needs to become good.
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import dataclasses
 import itertools
 import statistics
@@ -19,6 +18,7 @@ from typing import Any
 from .errors import UsageError
 from .experiment import DEFAULT_VARIANT, RunSpec, run_experiment
 from .gym_env import LineFollowEnv
+from .pool import map_ordered
 from .qlearning import QParams, evaluate, train
 
 DJSM = "djsm"
@@ -103,22 +103,7 @@ def _run_qlearning(task: BaselineTask) -> dict[str, Any]:
 def map_tasks(tasks: Sequence[BaselineTask], jobs: int,
               on_done: Callable[[dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:
     """Run every task; results in the order of ``tasks``."""
-    results: list[dict[str, Any] | None] = [None] * len(tasks)
-    if jobs <= 1:
-        for i, task in enumerate(tasks):
-            results[i] = run_task(task)
-            if on_done:
-                on_done(results[i])  # type: ignore[arg-type]
-    else:
-        # The longest runs first, so no worker is left with a long one at the end.
-        order = sorted(range(len(tasks)), key=lambda i: -_cost(tasks[i]))
-        with cf.ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = {pool.submit(run_task, tasks[i]): i for i in order}
-            for fut in cf.as_completed(futures):
-                results[futures[fut]] = fut.result()
-                if on_done:
-                    on_done(results[futures[fut]])  # type: ignore[arg-type]
-    return [r for r in results if r is not None]
+    return map_ordered(run_task, tasks, jobs, on_done, cost=_cost)
 
 
 def _cost(task: BaselineTask) -> float:

@@ -10,8 +10,8 @@ otherwise leave a hundred megabytes behind.
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import dataclasses
+import functools
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
@@ -20,6 +20,7 @@ from protocol.limits import DEFAULT_BAUD
 
 from .experiment import RunSpec, run_experiment
 from .log import SessionLog
+from .pool import map_ordered
 
 
 def run_log_path(log_dir: str | Path, spec: RunSpec) -> Path:
@@ -44,20 +45,7 @@ def map_runs(specs: Sequence[RunSpec], jobs: int,
              on_done: Callable[[dict[str, Any]], None] | None = None,
              log_dir: str | Path | None = None) -> list[dict[str, Any]]:
     """Run every spec; results in the order of ``specs``; with ``log_dir`` a log per run there."""
-    results: list[dict[str, Any] | None] = [None] * len(specs)
-    if jobs <= 1:
-        for i, spec in enumerate(specs):
-            results[i] = run_one(spec, log_dir)
-            if on_done:
-                on_done(results[i])  # type: ignore[arg-type]
-    else:
-        with cf.ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = {pool.submit(run_one, spec, log_dir): i for i, spec in enumerate(specs)}
-            for fut in cf.as_completed(futures):
-                results[futures[fut]] = fut.result()
-                if on_done:
-                    on_done(results[futures[fut]])  # type: ignore[arg-type]
-    return [r for r in results if r is not None]
+    return map_ordered(functools.partial(run_one, log_dir=log_dir), specs, jobs, on_done)
 
 
 def seed_specs(base: RunSpec, seeds: Iterable[int]) -> list[RunSpec]:
