@@ -1,12 +1,13 @@
-"""Write ``stack_workload.bin``: a host->firmware byte stream that runs every handler.
+"""Write the AVR's ``stack_workload.bin``: a host->firmware byte stream that runs every handler.
 
 ``make firmware`` replays it into the AVR firmware (``djsm-simavr --replay``) to
 measure the deepest stack, so the RAM check of the build is a measurement.  The
 stream is what the host sends in real sessions with the model (recorded from its
 link), plus frames the host never sends: every NACK case, garbage, the deepest
-target expression a config can hold.  Run from the repository root::
+target expression a config can hold.  It records host sessions, so it lives on the
+host (the firmware imports nothing of it).  Run from the repository root::
 
-    python firmware_model/avr/gen_workload.py firmware_model/avr/stack_workload.bin
+    python -m host.avr_workload firmware_model/avr/stack_workload.bin
 
 It is made again when the model's behaviour changes what a session sends; a test
 checks that it holds every command the host sends.
@@ -19,17 +20,16 @@ import struct
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
-
-from host.experiment import RunSpec, run_experiment  # noqa: E402
-from host.link import Link  # noqa: E402
-from protocol import (  # noqa: E402
+from protocol import (
     CfgBegin, CfgCommit, CfgData, CfgRead, FirmwareConfig, Frame, HelloReq, Homed, KbRead, KbSave, KbTable,
     KbWrite, Message, MsgType, Ping, SetMode, crc32, encode_frame, encode_message,
 )
-from protocol.words import make_word, sensor_vector  # noqa: E402
+from protocol.words import make_word, sensor_vector
 
-RING = str(Path(__file__).resolve().parents[2] / "tests" / "data" / "ring.json")
+from .experiment import RunSpec, run_experiment
+from .link import Link
+
+RING = str(Path(__file__).resolve().parents[1] / "tests" / "data" / "ring.json")
 #: The deepest nesting a 40-character target can have.
 DEEP_TARGET = "(" * 17 + "NOT P2" + ")" * 17
 
