@@ -16,8 +16,8 @@ def format_kb(positive: Sequence[int], negative: Sequence[int], result: str | No
               memory: Sequence[str] = ()) -> str:
     """Rows of ``SSSSSSSS CCCC`` under the ``11223344 FBLR`` header, (+) then (-); with
     memory pairs (``memory``: what each remembers, pair 1 first) ``SSSSSSSS MM CCCC``
-    under ``11223344 LL FBLR``."""
-    header = "".join(MEMORY_HEADERS[m] for m in memory)
+    under ``11223344 LL FBLR`` (``MM`` for a pair whose meaning is not known)."""
+    header = "".join(MEMORY_HEADERS.get(m, "MM") for m in memory)  # "": a pair whose meaning is not known
     lines = [f"{'':<{LABEL_WIDTH}}{SENSOR_HEADER} {header + ' ' if header else ''}{ACTION_HEADER}"]
     for sign, words in (("(+)", positive), ("(-)", negative)):
         if not words:

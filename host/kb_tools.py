@@ -42,7 +42,7 @@ from protocol import (
 )
 from protocol.config_image import IMAGE_SIZE
 from protocol.limits import MAX_KB_ITEMS
-from protocol.words import format_word, parse_word, word_problem
+from protocol.words import format_word, memory_pairs_in, parse_word, word_problem
 
 from . import flasher
 from .errors import LinkError, NackError, UsageError
@@ -178,8 +178,13 @@ def write_kb(link: Link, kb: KnowledgeBase, save: bool = True) -> KnowledgeBase:
 
 
 def kb_to_json(kb: KnowledgeBase) -> dict[str, Any]:
-    """The KB file's body: the same keys as a run's JSON, so either loads back."""
-    return kb_json(kb)
+    """The KB file's body: the same keys as a run's JSON, so either loads back (words
+    with the memory pairs they use, so nothing is lost)."""
+    return kb_json(kb, _pairs(kb))
+
+
+def _pairs(kb: KnowledgeBase) -> int:
+    return memory_pairs_in(w for table in tables(kb) for w in table)
 
 
 def kb_from_json(data: Any, source: str = "knowledge base") -> KnowledgeBase:
@@ -234,21 +239,24 @@ def write_kb_file(path: str | Path, kb: KnowledgeBase, info: dict[str, Any] | No
     write_text_whole(path, json.dumps(data, indent=2) + "\n")
 
 
-def format_examples(positive: Sequence[int], negative: Sequence[int]) -> str:
-    """The examples in the layout of the paper's tables."""
+def format_examples(positive: Sequence[int], negative: Sequence[int], pairs: int = 0) -> str:
+    """The examples in the layout of the paper's tables (with ``pairs`` memory pairs)."""
     lines = []
     for sign, words in (("P(+)", positive), ("P(-)", negative)):
         if not words:
             lines.append(f"{sign:<{LABEL_WIDTH}}(none)")
         for i, word in enumerate(words):
             label = sign if i == 0 else ("examples" if i == 1 else "")
-            lines.append(f"{label:<{LABEL_WIDTH}}{format_word(word)}")
+            lines.append(f"{label:<{LABEL_WIDTH}}{format_word(word, pairs)}")
     return "\n".join(lines)
 
 
 def format_report(kb: KnowledgeBase, flash_status: int | None = None, config_crc: int | None = None) -> str:
     """The knowledge base as the paper's table, its examples, and what the flash said."""
-    out = [format_kb(kb.hypotheses_pos, kb.hypotheses_neg), format_examples(kb.examples_pos, kb.examples_neg)]
+    # The robot's words say how many memory pairs they carry, not what each remembers.
+    pairs = _pairs(kb)
+    out = [format_kb(kb.hypotheses_pos, kb.hypotheses_neg, memory=("",) * pairs),
+           format_examples(kb.examples_pos, kb.examples_neg, pairs)]
     counts = ", ".join(f"{len(t)} {title}" for t, title in zip(tables(kb), TABLE_TITLES))
     out.append(counts)
     if config_crc is not None:

@@ -16,7 +16,7 @@ sensor bits and the memory bits.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 
 from .errors import ProtocolError
 
@@ -87,6 +87,16 @@ def memory_pair(j: int, holds: bool) -> int:
     """The state bits of memory pair ``j``: ``01`` when it holds, ``10`` when not."""
     bit = memory_holds_bit(j)
     return bit if holds else bit << 1
+
+
+def memory_pairs_in(words: Iterable[int]) -> int:
+    """How many memory pairs the words use: enough to print every one of them without
+    losing a bit (a variant's examples state every pair, so a base with examples shows
+    its variant's count)."""
+    top = 0
+    for w in words:
+        top |= w >> (C_BITS + S_BITS)
+    return 2 if top >> 2 else 1 if top else 0
 
 
 def make_word(s: int, action: int) -> int:

@@ -168,3 +168,17 @@ def test_a_learning_robot_is_stopped_for_the_write_and_learns_on_after(flash_pat
         kb_tools.write_kb(link, kb_tools.kb_from_json(KB_FILE))
         assert kb_tools.status(link).mode == Mode.LEARN_RL
         assert kb_tools.read_kb(link).hypotheses_neg == words(KB_FILE["negative"])
+
+
+def test_a_base_with_memory_pairs_goes_to_a_file_and_back_whole() -> None:
+    from host.kb_tools import format_report, kb_from_json, kb_to_json
+    from host.session import KnowledgeBase
+    from protocol.words import parse_word
+
+    example = parse_word("10101010 0110 0100")  # lost, line last seen left, seen since home: B
+    rule = parse_word("00000000 0001 0100")  # "seen since home: B" (memory only)
+    kb = KnowledgeBase(examples_pos=(example,), hypotheses_pos=(rule,))
+    data = kb_to_json(kb)
+    assert data["examples"]["positive"] == ["10101010 0110 0100"] and data["positive"] == ["00000000 0001 0100"]
+    assert kb_from_json(data) == kb
+    assert "11223344 MMMM FBLR" in format_report(kb) and "10101010 0110 0100" in format_report(kb)
