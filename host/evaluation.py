@@ -19,8 +19,8 @@ from typing import Any
 
 from protocol import FirmwareConfig
 from sim import LineWorld, Observation, Track
-from sim.evaluation import V1, V2, Criteria, StartJudge, evaluation_starts, judge_start, result_of, \
-    teacher_two_lap_seconds
+from sim.evaluation import (V1, V2, Criteria, StartJudge, evaluation_starts, judge_start, result_of,
+                            teacher_two_lap_seconds)
 
 #: A start passes condition 3 when at least this share of its ticks the knowledge base drove.
 RULE_SHARE_MIN = 0.95

@@ -110,12 +110,6 @@ class Variant:
         assert best is not None  # paper is always published
         return best[2]
 
-    def with_(self, name: str) -> "Variant":
-        return Variant(self.features | {name})
-
-    def without(self, name: str) -> "Variant":
-        return Variant(self.features - {name})
-
 
 def variant_of_bits(bits: int) -> Variant:
     """The variant of a config image's feature field."""

@@ -16,6 +16,7 @@ from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+from protocol.features import BY_NAME
 from sim import BUILTIN_TRACKS
 
 from .doc_blocks import update_file
@@ -50,8 +51,6 @@ def ablation_variants(preset: str = DEFAULT_VARIANT) -> tuple[str, ...]:
 
 def _with_needs(feature: str) -> list[str]:
     """``feature`` and the first way to meet each of its needs, recursively."""
-    from protocol.features import BY_NAME
-
     names = [feature]
     for need in BY_NAME[feature].needs:
         names += [n for n in _with_needs(need.split("|")[0]) if n not in names]
@@ -60,8 +59,6 @@ def _with_needs(feature: str) -> list[str]:
 
 def _needing(feature: str, features: Iterable[str]) -> set[str]:
     """``feature`` and every feature of ``features`` that cannot stay without it."""
-    from protocol.features import BY_NAME
-
     gone = {feature}
     changed = True
     while changed:

@@ -8,9 +8,6 @@ error); the rest call ``host.cli.main`` in this process to save interpreter star
 
 from __future__ import annotations
 
-from host.presets import parse_variant
-from protocol import IMAGE_SIZE
-
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -22,8 +19,9 @@ from intelhex import IntelHex  # type: ignore[import-untyped]
 from host import cli
 from host.config_file import load_config, loads_config
 from host.firmware_process import Command
+from host.presets import parse_variant
 from nullmodem import Robot
-from protocol import FirmwareConfig, crc32
+from protocol import IMAGE_SIZE, FirmwareConfig, crc32
 
 EXAMPLE = Path(__file__).parent.parent / "examples" / "robot.toml"
 DJSM = [sys.executable, "-m", "host.cli"]

@@ -7,8 +7,6 @@ firmware really answers them), which makes every fault exact and repeatable.
 
 from __future__ import annotations
 
-from protocol import IMAGE_SIZE
-
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -20,6 +18,7 @@ from host.errors import LinkError, NackError, UsageError
 from host.link import Link
 from host.transports.memory import MemoryEnd, memory_pair
 from protocol import (
+    IMAGE_SIZE,
     CfgData,
     FirmwareConfig,
     Frame,

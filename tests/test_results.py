@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-from host.presets import canonical
-
 import json
 from pathlib import Path
 
 from host.doc_blocks import read_block
+from host.presets import canonical
 from host.results import Plan, RunStore, regenerate, spec_key
 
 RING = str(Path(__file__).parent / "data" / "ring.json")
