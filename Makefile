@@ -62,7 +62,7 @@ $(AVR_OUT)/djsm-simavr: $(SIMHOST_SRC)
 	gcc -O2 -std=gnu99 -Wall -Wextra -Werror -o $@ $< $$(pkg-config --cflags --libs simavr) -lelf
 
 # The deepest stack over a recorded workload that runs every handler (stack_workload.bin,
-# made by python -m host.avr_workload from host sessions with the model): measured, not estimated.
+# made by python -m host.lab.avr_workload from host sessions with the model): measured, not estimated.
 $(AVR_OUT)/stack.json: $(AVR_OUT)/djsm.elf $(AVR_OUT)/djsm-simavr $(AVR_SRC_DIR)/stack_workload.bin
 	@echo "make: measuring the stack over the recorded workload in simavr"
 	$(AVR_OUT)/djsm-simavr --replay $(AVR_SRC_DIR)/stack_workload.bin --flash $(AVR_OUT)/stack.flash \

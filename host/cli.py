@@ -6,11 +6,26 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from .commands import (baseline, bench, config, evaluate, firmware, flash, kb, replay, report, results, run, sweep,
-                       variants, view, vport)
-from .errors import HostError
-from .outputs import check_outputs
-from .presets import canonical
+from host.commands import (
+    baseline,
+    bench,
+    config,
+    evaluate,
+    firmware,
+    flash,
+    kb,
+    replay,
+    report,
+    results,
+    run,
+    sweep,
+    variants,
+    view,
+    vport,
+)
+from host.errors import HostError
+from host.lab.presets import canonical
+from host.outputs import check_outputs
 
 COMMANDS = (run, sweep, variants, bench, firmware, config, flash, kb, replay, report, view, evaluate, baseline, results, vport)
 

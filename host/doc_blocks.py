@@ -11,7 +11,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from .errors import UsageError
+from host.errors import UsageError
 
 
 def _markers(name: str) -> tuple[str, str]:

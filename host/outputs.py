@@ -16,7 +16,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from .errors import UsageError
+from host.errors import UsageError
 
 #: Where the parsed arguments keep the outputs given: {dest: (option, value, kind)}.
 _GIVEN = "_outputs_given"

@@ -21,6 +21,7 @@ from .enums import (
     NackCode,
     Sign,
     Source,
+    enum_name,
 )
 from .features import FEATURES, FeatureBit, check_features, feature_bits, feature_names
 from .errors import ConfigImageError, FrameError, MessageError, ProtocolError, TargetExpressionError

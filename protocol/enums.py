@@ -5,6 +5,15 @@ from __future__ import annotations
 from enum import IntEnum
 
 
+def enum_name(enum: type[IntEnum], value: int) -> str:
+    """``value``'s name in ``enum``, lower case, or the number itself when it has none
+    (a newer firmware may send a value this host does not know)."""
+    try:
+        return enum(value).name.lower()
+    except ValueError:
+        return str(value)
+
+
 class MsgType(IntEnum):
     PING = 0x01
     HELLO_REQ = 0x02

@@ -3,7 +3,7 @@ suites that talk to a firmware process run against every backend of it.
 
 A backend is how the firmware runs as its own process on a serial device: ``model``
 (``python -m firmware_model``) or ``avr`` (the C firmware for the ATmega328P in
-simavr, :mod:`host.avr`).  Tests that take ``firmware_command`` run once per backend,
+simavr, :mod:`host.runtime.avr`).  Tests that take ``firmware_command`` run once per backend,
 one contract over every implementation; the AVR runs are left out, with one line
 at the end saying why and how to get them, where its toolchain is missing.
 """
@@ -16,9 +16,9 @@ from pathlib import Path
 
 import pytest
 
-from host import avr
 from host.errors import FirmwareProcessError
-from host.firmware_process import Command
+from host.runtime import avr
+from host.runtime.firmware_process import Command
 
 BACKENDS = ("model", "avr")
 _avr_state: dict[str, str | None] = {}

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import firmware_model
-from host.transports.memory import memory_pair
+from host.runtime.transports.memory import memory_pair
 from protocol import FrameDecoder, Message, encode_frame, encode_message
 
 

@@ -10,11 +10,11 @@ from typing import Any
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from ..baseline import DEFAULT_BUDGETS, format_table, make_tasks, map_tasks, parse_budgets, summarise
-from ..experiment import DEFAULT_TRACK, DEFAULT_VARIANT, RunSpec
-from ..outputs import OutputPath
-from ..qlearning import QParams
-from .common import add_variant_option, require_at_least_one, write_json
+from host.commands.common import add_variant_option, require_at_least_one, write_json
+from host.lab.baseline import DEFAULT_BUDGETS, budget_summary, format_table, make_tasks, map_tasks, parse_budgets
+from host.lab.experiment import DEFAULT_TRACK, RunSpec
+from host.lab.qlearning import QParams
+from host.outputs import OutputPath
 
 NAME = "baseline"
 HELP = "DJSM against tabular Q-learning (Gymnasium env) at equal budgets of simulated training time"
@@ -52,7 +52,7 @@ def main(args: argparse.Namespace) -> int:
 
             runs = map_tasks(tasks, args.jobs, done)
     wall = time.perf_counter() - t0
-    summary = summarise(runs)
+    summary = budget_summary(runs)
     title = (f"target {args.target}, track {args.track}, seeds 1..{args.seeds}, "
              f"DJSM variant {args.variant}, Q-learning {_params_text(QParams())}")
     print(format_table(summary, title))

@@ -9,11 +9,11 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ..bench import avr_bench, format_avr, format_bench, readme_speed, run_bench
-from ..doc_blocks import read_block, read_text, update_file
-from ..errors import UsageError
-from ..outputs import Out, OutputPath
-from .common import read_json, write_json
+from host.commands.common import read_json, write_json
+from host.doc_blocks import read_block, read_text, update_file
+from host.errors import UsageError
+from host.lab.bench import avr_bench, format_avr, format_bench, readme_speed, run_bench
+from host.outputs import Out, OutputPath
 
 NAME = "bench"
 HELP = "measure the speed figures of the project"

@@ -12,10 +12,17 @@ from typing import Any
 from protocol import ConflictPolicy
 from sim import BUILTIN_TRACKS
 
-from ..doc_blocks import read_text
-from ..errors import FlashProblemError, UsageError
-from ..experiment import DEFAULT_MAX_TRAIN_LAPS, DEFAULT_MAX_TRAIN_S, DEFAULT_TRACK, DEFAULT_VARIANT, RUN_MODES, RunSpec
-from ..outputs import OutputPath, write_text_whole
+from host.doc_blocks import read_text
+from host.errors import FlashProblemError, UsageError
+from host.lab.experiment import (
+    DEFAULT_MAX_TRAIN_LAPS,
+    DEFAULT_MAX_TRAIN_S,
+    DEFAULT_TRACK,
+    DEFAULT_VARIANT,
+    RUN_MODES,
+    RunSpec,
+)
+from host.outputs import OutputPath, write_text_whole
 
 CONFLICTS = [c.name.lower() for c in ConflictPolicy]
 

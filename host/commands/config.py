@@ -6,14 +6,14 @@ import argparse
 import sys
 from pathlib import Path
 
-from protocol import FirmwareConfig
 from protocol.config_image import IMAGE_SIZE
 
-from .. import config_file, flasher, kb_tools
-from ..errors import LinkError, UsageError
-from ..log import add_log_options, open_session_log
-from ..outputs import OutputPath
-from .common import warn_flash
+from host.commands.common import warn_flash
+from host.errors import LinkError, UsageError
+from host.lab import config_file
+from host.logs.writer import add_log_options, open_session_log
+from host.outputs import OutputPath
+from host.runtime import flasher, kb_tools
 
 NAME = "config"
 HELP = "the robot's config file: init, build (to .bin / .hex), show (read back from a robot)"

@@ -9,16 +9,16 @@ from pathlib import Path
 from protocol.limits import DEFAULT_BAUD
 from sim import BUILTIN_TRACKS, SimError, load_track
 
-from .. import kb_tools
-from ..dashboard import Dashboard
-from ..errors import UsageError
-from ..experiment import DEFAULT_TRACK, evaluate_only
-from ..kb_table import format_run_kb
-from ..kb_tools import flash_status_text
-from ..link import Link
-from ..log import add_log_options, open_session_log
-from ..outputs import OutputPath
-from .common import add_strict_option, warn_flash, write_json
+from host.commands.common import add_strict_option, warn_flash, write_json
+from host.errors import UsageError
+from host.lab.experiment import DEFAULT_TRACK, evaluate_only
+from host.logs.writer import add_log_options, open_session_log
+from host.outputs import OutputPath
+from host.runtime import kb_tools
+from host.runtime.kb_tools import flash_status_text
+from host.runtime.link import Link
+from host.ui.dashboard import Dashboard
+from host.ui.tables import format_run_kb
 
 NAME = "evaluate"
 HELP = "evaluate the robot's saved knowledge base in work mode (four starts), learning nothing"

@@ -10,8 +10,8 @@ import sys
 
 import firmware_model
 
-from .. import avr
-from ..errors import FirmwareProcessError
+from host.errors import FirmwareProcessError
+from host.runtime import avr
 
 NAME = "firmware"
 HELP = "run the firmware on a serial port: the model, or with --avr the real one in simavr"

@@ -9,11 +9,12 @@ from rich.progress import BarColumn, DownloadColumn, Progress, TextColumn
 
 from protocol import Hello, HelloReq
 
-from .. import config_file, flasher, kb_tools
-from ..errors import UsageError
-from ..experiment import firmware_link
-from ..log import add_log_options, open_session_log
-from .common import warn_flash
+from host.commands.common import warn_flash
+from host.errors import UsageError
+from host.lab import config_file
+from host.logs.writer import add_log_options, open_session_log
+from host.runtime import flasher, kb_tools
+from host.runtime.firmware_process import firmware_link
 
 NAME = "flash"
 HELP = "check a config file, upload it to the robot, read it back and report the new config CRC"

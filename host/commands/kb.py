@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import argparse
 
-from .. import kb_tools
-from ..log import add_log_options, open_session_log
-from ..outputs import OutputPath
-from .common import add_strict_option, warn_flash
+from host.commands.common import add_strict_option, warn_flash
+from host.logs.writer import add_log_options, open_session_log
+from host.outputs import OutputPath
+from host.runtime import kb_tools
+from host.ui.tables import format_report
 
 NAME = "kb"
 HELP = "the robot's knowledge base: dump, load, clear (over the link), show (from a flash file)"
@@ -59,7 +60,7 @@ def _print_and_save(args: argparse.Namespace, port: str | None, flash: str | Non
         with kb_tools.robot_link(port, flash, attach=log.attach) as (link, hello):
             kb = kb_tools.read_kb(link)
             found = kb_tools.status(link).flash_status
-        print(kb_tools.format_report(kb, found, hello.config_crc))
+        print(format_report(kb, found, hello.config_crc))
         where = f"port {port}" if port else f"flash file {flash}"
         warn_flash(NAME, where, kb_tools.flash_problems(found, kb), args.strict)
         if args.json:
@@ -86,7 +87,7 @@ def _load(args: argparse.Namespace) -> int:
             got = kb_tools.write_kb(link, kb, save=not args.no_save)
         derived = ((len(got.hypotheses_pos) - len(kb.hypotheses_pos))
                    + (len(got.hypotheses_neg) - len(kb.hypotheses_neg)))
-        counts = ", ".join(f"{len(t)} {title}" for t, title in zip(kb_tools.tables(got), kb_tools.TABLE_TITLES))
+        counts = ", ".join(f"{len(t)} {title}" for t, title in zip(got.tables(), kb_tools.TABLE_TITLES))
         print(f"loaded {args.file}: {counts}"
               + (f" ({derived} hypotheses derived from the examples)" if derived else "")
               + ("; not saved (RAM only)" if args.no_save else "; saved to flash"))

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import argparse
 
-from ..dashboard import Dashboard, plain_line
-from ..log import check_log
-from ..replay import replay
+from host.logs.reader import check_log
+from host.ui.dashboard import Dashboard, plain_line
+from host.ui.replay import replay
 
 NAME = "replay"
 HELP = "show a session log on the live dashboard"

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..outputs import Out, OutputPath
+from host.outputs import Out, OutputPath
 
 NAME = "report"
 HELP = "draw the figures of a session log (PNG) and a one-page summary"
@@ -17,7 +17,7 @@ def register(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from ..report import make_report  # matplotlib: paid for by the command that draws, not by every djsm
+    from host.ui.report import make_report  # matplotlib: paid for by the command that draws, not by every djsm
 
     for path in make_report(args.log, args.out):
         print(path)

@@ -6,10 +6,11 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..doc_blocks import read_block, read_text
-from ..outputs import Out, OutputPath
-from ..results import Plan, ablation_variants, regenerate
-from .bench import machine
+from host.commands.bench import machine
+from host.doc_blocks import read_block, read_text
+from host.lab.pages import regenerate
+from host.lab.studies import Plan, ablation_variants
+from host.outputs import Out, OutputPath
 
 NAME = "results"
 HELP = "run the result sweeps (resuming) and write docs/results.md with its figures"

@@ -15,16 +15,17 @@ from protocol import Drive
 from protocol.limits import DEFAULT_BAUD
 from sim import Observation
 
-from .. import config_file, kb_tools
-from ..dashboard import Dashboard
-from ..errors import HostError, LinkError
-from ..experiment import TickCallback, evaluation_limit_s, run_experiment
-from ..kb_table import format_run_kb, summary_line
-from ..link import Link
-from ..log import add_log_options, open_session_log
-from ..outputs import OutputPath
-from ..session import Session
-from .common import add_run_options, spec_from, write_json
+from host.commands.common import add_run_options, spec_from, write_json
+from host.errors import HostError, LinkError
+from host.lab import config_file
+from host.lab.experiment import TickCallback, evaluation_limit_s, run_experiment
+from host.logs.writer import add_log_options, open_session_log
+from host.outputs import OutputPath
+from host.runtime import kb_tools
+from host.runtime.link import Link
+from host.runtime.session import Session
+from host.ui.dashboard import Dashboard
+from host.ui.tables import format_run_kb, summary_line
 
 NAME = "run"
 HELP = "train from the home pose, evaluate, print the knowledge base"
@@ -102,7 +103,7 @@ def settings_lines(changes: Sequence[tuple[str, str, str]]) -> list[str]:
 
 def main(args: argparse.Namespace) -> int:
     if args.view:
-        from ..view import check_display  # pygame is optional: load it only when asked
+        from host.ui.view import check_display  # pygame is optional: load it only when asked
 
         check_display()
     spec = spec_from(args, args.seed)
@@ -139,7 +140,7 @@ def main(args: argparse.Namespace) -> int:
             if not args.quiet:
                 log.subscribe(stack.enter_context(Dashboard()).apply)
             if args.view:
-                from ..view import WorldView  # pygame is optional: load it only when asked
+                from host.ui.view import WorldView  # pygame is optional: load it only when asked
 
                 ticks.append(stack.enter_context(WorldView(track, title=f"djsm run, seed {spec.seed}")).on_tick)
             result = run_experiment(spec, where, args.flash, on_tick=_chain(ticks), attach=log.attach,

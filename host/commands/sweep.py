@@ -10,9 +10,9 @@ from typing import Any
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from ..sweep import map_runs, seed_specs, summarise, summary_figure
-from ..outputs import Out, OutputPath
-from .common import add_run_options, require_at_least_one, spec_from, write_json
+from host.commands.common import add_run_options, require_at_least_one, spec_from, write_json
+from host.lab.sweep import map_runs, seed_specs, summary_figure, sweep_summary
+from host.outputs import Out, OutputPath
 
 NAME = "sweep"
 HELP = "N independent runs with seeds 1..N"
@@ -52,7 +52,7 @@ def main(args: argparse.Namespace) -> int:
 
             runs = map_runs(specs, args.jobs, done, args.log_dir)
     wall = time.perf_counter() - t0
-    summary = summarise(runs)
+    summary = sweep_summary(runs)
     out = {
         "good_rate": summary["good_rate"],
         "target": args.target,

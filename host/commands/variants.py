@@ -7,7 +7,7 @@ import json
 
 from protocol import FEATURES
 
-from ..presets import DEFAULT, DEFAULT_PRESET, presets
+from host.lab.presets import DEFAULT, DEFAULT_PRESET, presets
 
 NAME = "variants"
 HELP = "list the variant presets and features (--variant PRESET[+feature|-feature ...])"

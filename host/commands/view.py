@@ -7,8 +7,8 @@ import time
 
 from sim import EdgeFollower, LineWorld, evaluation_starts
 
-from ..errors import UsageError
-from ..experiment import DEFAULT_TRACK, RunSpec, move_pwm
+from host.errors import UsageError
+from host.lab.experiment import DEFAULT_TRACK, RunSpec, move_pwm
 
 NAME = "view"
 HELP = "watch the built-in teacher drive a track in a live window (needs pygame)"
@@ -26,7 +26,7 @@ def register(p: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     if args.speed < 0 or args.seconds <= 0:
         raise UsageError("--seconds must be above 0 and --speed 0 or more")
-    from ..view import WorldView, check_display  # pygame is optional: load it only here
+    from host.ui.view import WorldView, check_display  # pygame is optional: load it only here
 
     check_display()
     spec = RunSpec(track=args.track, seed=args.seed)

@@ -13,9 +13,9 @@ import signal
 import time
 from typing import Any
 
-from ..outputs import OutputPath, write_text_whole
-from ..transports.pty_pair import PtyPair
-from ..vport import Channel, LineModel, describe
+from host.outputs import OutputPath, write_text_whole
+from host.runtime.transports.pty_pair import PtyPair
+from host.runtime.vport import Channel, LineModel, describe
 
 NAME = "vport"
 HELP = "a linked pair of virtual serial ports (A, B) that can act as a slow, noisy UART line"

@@ -416,7 +416,7 @@ static int compare_u32(const void *x, const void *y)
     return a < b ? -1 : a > b;
 }
 
-/* The same percentile rule as host/bench.py: the value at index int(q * n) of the sorted list. */
+/* The same percentile rule as host/lab/bench.py: the value at index int(q * n) of the sorted list. */
 static void percentiles(FILE *f, const char *name, uint32_t *v)
 {
     uint32_t p50 = 0, p99 = 0, max = 0;

@@ -1,0 +1,378 @@
+"""``djsm bench``: every speed figure of the project from one command.
+
+Each figure is a median over repeated measurements in this process.  The firmware is
+reached only through its public entry point (its own process on a pty, or
+``firmware_model.boot`` on an in-memory port), so what is timed is what a user runs.
+Where the C firmware for the ATmega328P is built (``make firmware``), the cost of
+its control tick is counted in simulated CPU cycles by simavr over a whole training
+and reported in microseconds at its 16 MHz clock.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import statistics
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import firmware_model
+from protocol import (
+    Drive,
+    FirmwareConfig,
+    KbClear,
+    KbTable,
+    KbWrite,
+    Mode,
+    Sensors,
+    Source,
+    decode_payload,
+    encode_message,
+    encode_payload,
+)
+from protocol.limits import BITS_PER_BYTE_8N1, DEFAULT_BAUD
+from protocol.words import make_word, sensor_vector
+from sim import LineWorld, load_track
+
+from host.errors import FirmwareProcessError, NackError
+from host.lab.experiment import RunSpec, run_experiment
+from host.lab.sweep import map_runs, seed_specs
+from host.logs.writer import SessionLog
+from host.runtime import avr, flasher
+from host.runtime.firmware_process import FirmwareProcess, InProcessFirmware
+from host.runtime.link import Link
+from host.runtime.session import Session
+from host.runtime.transports.memory import memory_pair
+
+CONTROL_HZ = 100
+#: Default runs timed for ``run_wall_s`` (each takes seconds; the pty figure has more).
+RUN_REPEATS = 3
+
+
+def _median_rate(samples: list[float]) -> float:
+    return statistics.median(samples)
+
+
+def _lockstep_ticks_per_s(link: Link, ticks: int, repeats: int, seed: int = 4) -> tuple[float, int]:
+    """Ticks per second of SENSORS -> DRIVE -> world.step in reinforcement mode."""
+    track = load_track("oval")
+    rates = []
+    total_bytes = 0
+    for r in range(repeats):
+        world = LineWorld(track)
+        session = Session(link, world, track)
+        session.set_mode(Mode.LEARN_RL)
+        obs = world.reset(seed=seed + r)
+        before = link.stats.bytes_tx + link.stats.bytes_rx
+        t0 = time.perf_counter()
+        for _ in range(ticks):
+            drive = session.tick(obs)
+            obs = world.step(drive.pwm_left, drive.pwm_right)
+        rates.append(ticks / (time.perf_counter() - t0))
+        total_bytes = link.stats.bytes_tx + link.stats.bytes_rx - before
+        session.set_mode(Mode.IDLE)
+        session.close()
+        link.drain()
+    return _median_rate(rates), total_bytes
+
+
+def _percentile(values: list[float], q: float) -> float:
+    values = sorted(values)
+    return values[min(len(values) - 1, int(q * len(values)))]
+
+
+def firmware_tick_times(ticks: int, seed: int = 4) -> list[float]:
+    """Seconds per firmware superloop pass that handles one SENSORS (decode, decide,
+    classify, closure, encode), timed around ``poll`` of an in-process board."""
+    times: list[float] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        fw = InProcessFirmware(Path(tmp) / "bench.flash")
+        board = fw.board
+        track = load_track("oval")
+        world = LineWorld(track)
+        link = fw.link
+        session = Session(link, world, track)
+        flasher.upload(link, FirmwareConfig(seed=seed))
+        session.set_mode(Mode.LEARN_RL)
+        obs = world.reset(seed=seed)
+        host_end = link.port
+        raw_poll = board.poll
+
+        def timed_poll() -> int:
+            t0 = time.perf_counter()
+            n = raw_poll()
+            if n:
+                times.append(time.perf_counter() - t0)
+            return n
+
+        link.pump = timed_poll
+        for _ in range(ticks):
+            drive = session.tick(obs)
+            obs = world.step(drive.pwm_left, drive.pwm_right)
+        assert host_end is link.port
+        fw.__exit__()
+    return times
+
+
+#: The clock of the ATmega328P board the firmware is built for (the .mmcu section says so to simavr).
+AVR_F_CPU_HZ = 16_000_000
+
+
+def avr_tick_figures(spec: RunSpec) -> dict[str, Any]:
+    """The AVR's control tick over one run of ``spec`` on it, from simavr's cycle counter:
+    from the end of a SENSORS frame to its DRIVE queued, p50/p99/max in microseconds at
+    16 MHz (``avr_tick_*_us``, waiting for room in the TX ring included) and the cycles
+    the CPU ran of it (``avr_tick_busy_*_us``, the wait left out)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        stats_path = Path(tmp) / "avr-stats.json"
+        run_experiment(spec, where="avr", avr_stats=str(stats_path))
+        stats = json.loads(stats_path.read_text())
+    us_per_cycle = 1e6 / stats["f_cpu"]
+    out: dict[str, Any] = {"avr_ticks": stats["ticks"], "avr_f_cpu_hz": stats["f_cpu"]}
+    for name, key in (("avr_tick", "tick_cycles"), ("avr_tick_busy", "tick_busy_cycles")):
+        for q in ("p50", "p99", "max"):
+            out[f"{name}_{q}_us"] = round(stats[f"{key}_{q}"] * us_per_cycle, 1)
+    out["avr_ram_peak"] = stats["ram_peak"]
+    return out
+
+
+def avr_bench(quick: bool = False, track: str | None = None) -> dict[str, Any]:
+    """The AVR figures alone (``djsm bench --avr``): the default run, or a short one."""
+    avr.check_built()
+    spec = RunSpec(max_train_s=30.0) if quick else RunSpec()
+    if track:
+        spec = dataclasses.replace(spec, track=track)
+    return {**avr_tick_figures(spec), "avr_run": {"track": spec.track, "variant": spec.variant,
+                                                  "max_train_s": spec.max_train_s}}
+
+
+def format_avr(r: dict[str, Any]) -> str:
+    """The AVR rows of :func:`format_bench`."""
+    return "\n".join([
+        f"AVR control tick p50 / p99 / max at {r['avr_f_cpu_hz'] / 1e6:g} MHz, us (simavr cycles, {r['avr_ticks']} ticks)"
+        f"  {r['avr_tick_p50_us']} / {r['avr_tick_p99_us']} / {r['avr_tick_max_us']}",
+        f"  of which the CPU ran (no wait for the TX ring), us"
+        f"  {r['avr_tick_busy_p50_us']} / {r['avr_tick_busy_p99_us']} / {r['avr_tick_busy_max_us']}",
+        f"AVR RAM at its peak (static + deepest stack), bytes  {r['avr_ram_peak']} / 2048",
+    ])
+
+
+def closure_cost_table(sizes: tuple[int, ...] = (1, 4, 8, 16, 24, 31)) -> list[dict[str, float]]:
+    """Time of one KB_WRITE example (closure included) into P(+) holding n examples."""
+    rows = []
+    words = [make_word(sensor_vector(((i >> k) & 1 == 1 for k in range(4))), 1 + (i >> 4) % 4) for i in range(64)]
+    with tempfile.TemporaryDirectory() as tmp:
+        host, board_end = memory_pair()
+        board = firmware_model.boot(board_end, str(Path(tmp) / "closure.flash"))
+        link = Link(host, pump=board.poll)
+        link.drain()
+        for n in sizes:
+            samples = []
+            for _ in range(15):
+                link.command(KbClear())
+                for w in words[: n - 1]:
+                    try:
+                        link.command(KbWrite(KbTable.POS_EXAMPLES, (w,)))
+                    except NackError:
+                        pass  # a full hypothesis table: the example is kept, the rest reported
+                frame = encode_message(KbWrite(KbTable.POS_EXAMPLES, (words[n - 1],)), 0)
+                host.write(frame)
+                t0 = time.perf_counter()
+                board.poll()
+                samples.append(time.perf_counter() - t0)
+                link.drain()
+            hyps = board.kb.counts()[KbTable.POS_HYPOTHESES]
+            rows.append({"examples": n, "hypotheses": hyps, "us": round(statistics.median(samples) * 1e6, 1)})
+        board.flash.close()
+    return rows
+
+
+def sim_step_us(steps: int = 5000) -> float:
+    world = LineWorld(load_track("oval"))
+    world.reset(seed=1)
+    samples = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        for i in range(steps):
+            world.step(150, 0 if (i // 50) % 2 else 150)
+        samples.append((time.perf_counter() - t0) / steps)
+    return statistics.median(samples) * 1e6
+
+
+def codec_us(n: int = 20000) -> dict[str, float]:
+    from protocol import FrameDecoder
+
+    out = {}
+    for name, msg in (("sensors", Sensors(123456, (100, 900, 850, 120))), ("drive", Drive(123456, 3, 0, 150, Source.HYPOTHESIS))):
+        wire = encode_message(msg, 7)
+        t0 = time.perf_counter()
+        for _ in range(n):
+            encode_message(msg, 7)
+        out[f"encode_{name}_us"] = (time.perf_counter() - t0) / n * 1e6
+        dec = FrameDecoder()
+        t0 = time.perf_counter()
+        for _ in range(n):
+            dec.feed(wire)[0].message()
+        out[f"decode_{name}_us"] = (time.perf_counter() - t0) / n * 1e6
+    assert decode_payload(Sensors.TYPE, encode_payload(Sensors(1, (1, 2, 3, 4)))) == Sensors(1, (1, 2, 3, 4))
+    return {k: round(v, 2) for k, v in out.items()}
+
+
+def _timed(fn: Callable[[], Any]) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
+def run_bench(quick: bool = False, log: Callable[[str], None] = print, track: str | None = None) -> dict[str, Any]:
+    """Every figure; ``quick`` shortens each measurement (for tests of the command),
+    ``track`` replaces the default track of the timed runs."""
+    ticks = 500 if quick else 3000
+    repeats = 1 if quick else 5
+    results: dict[str, Any] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        log("lockstep over a pty (firmware in its own process) ...")
+        with FirmwareProcess(Path(tmp) / "pty.flash") as link:
+            rate, nbytes = _lockstep_ticks_per_s(link, ticks, repeats)
+            results["ticks_per_s_pty"] = round(rate, 1)
+            tx_per_tick = link.stats.bytes_tx / max(link.stats.frames_tx, 1)
+        log("lockstep in process ...")
+        fw = InProcessFirmware(Path(tmp) / "mem.flash")
+        rate, nbytes = _lockstep_ticks_per_s(fw.link, ticks, repeats)
+        fw.__exit__()
+        results["ticks_per_s_inprocess"] = round(rate, 1)
+        log("lockstep in process with a session log ...")
+        session_log = SessionLog(Path(tmp) / "bench.jsonl", "bench")
+        fw = InProcessFirmware(Path(tmp) / "log.flash", attach=session_log.attach)
+        logged_rate, _ = _lockstep_ticks_per_s(fw.link, ticks, repeats)
+        fw.__exit__()
+        session_log.close()
+        results["ticks_per_s_inprocess_logged"] = round(logged_rate, 1)
+        results["log_bytes_per_tick"] = round((Path(tmp) / "bench.jsonl").stat().st_size / (ticks * repeats), 1)
+    results["bytes_per_tick"] = round(nbytes / ticks, 2)
+    log("firmware tick ...")
+    times = firmware_tick_times(ticks * 2)
+    results["firmware_tick_p50_us"] = round(_percentile(times, 0.50) * 1e6, 1)
+    results["firmware_tick_p99_us"] = round(_percentile(times, 0.99) * 1e6, 1)
+    results["firmware_tick_max_us"] = round(max(times) * 1e6, 1)
+    log("closure cost ...")
+    results["closure_cost"] = closure_cost_table((1, 8, 31) if quick else (1, 4, 8, 16, 24, 31))
+    log("simulator step ...")
+    results["sim_step_us"] = round(sim_step_us(1000 if quick else 5000), 1)
+    results.update(codec_us(2000 if quick else 20000))
+    bytes_per_s = DEFAULT_BAUD / BITS_PER_BYTE_8N1
+    # Each direction of a UART has the whole line rate; the busier one (host->fw,
+    # SENSORS) is what would saturate first.
+    per_direction = max(tx_per_tick, results["bytes_per_tick"] - tx_per_tick)
+    results["bytes_per_tick_busier_direction"] = round(per_direction, 2)
+    results["link_utilisation_115200"] = round(per_direction * CONTROL_HZ / bytes_per_s, 4)
+    results["link_utilisation_115200_both_directions"] = round(results["bytes_per_tick"] * CONTROL_HZ / bytes_per_s, 4)
+    log("default runs (firmware process on a pty) ...")
+    spec = RunSpec(max_train_s=30.0) if quick else RunSpec()
+    if track:
+        spec = dataclasses.replace(spec, track=track)
+    run_walls = [_timed(lambda: run_experiment(spec, where="subprocess")) for _ in range(1 if quick else RUN_REPEATS)]
+    results["run_wall_s"] = round(statistics.median(run_walls), 2)
+    try:
+        avr.check_built()
+    except FirmwareProcessError as exc:
+        log(f"AVR tick: skipped ({exc})")
+    else:
+        log("AVR tick over a default run (C firmware in simavr) ...")
+        results.update(avr_tick_figures(spec))
+    log("sweep with 2 jobs ...")
+    n = 2 if quick else 8
+    specs = seed_specs(dataclasses.replace(spec), range(1, n + 1))
+    wall = _timed(lambda: map_runs(specs, 2))
+    results["sweep_runs"] = n
+    results["sweep_runs_per_min"] = round(n / wall * 60, 1)
+    return results
+
+
+def format_bench(r: dict[str, Any]) -> str:
+    rows = [
+        ("lockstep ticks/s over a pty (firmware process)", r["ticks_per_s_pty"]),
+        ("lockstep ticks/s in process (same bytes)", r["ticks_per_s_inprocess"]),
+        ("lockstep ticks/s in process, session log attached", r["ticks_per_s_inprocess_logged"]),
+        ("session log, bytes per control tick", r["log_bytes_per_tick"]),
+        ("firmware tick p50 / p99 / max, us", f"{r['firmware_tick_p50_us']} / {r['firmware_tick_p99_us']} / {r['firmware_tick_max_us']}"),
+        ("simulator step (physics + sensors), us", r["sim_step_us"]),
+        ("encode / decode SENSORS, us", f"{r['encode_sensors_us']} / {r['decode_sensors_us']}"),
+        ("encode / decode DRIVE, us", f"{r['encode_drive_us']} / {r['decode_drive_us']}"),
+        (f"one default djsm run, wall s (median of {RUN_REPEATS})", r["run_wall_s"]),
+        (f"djsm sweep --jobs 2, runs/min ({r['sweep_runs']} runs)", r["sweep_runs_per_min"]),
+        ("bytes per control tick (both directions)", r["bytes_per_tick"]),
+        ("link utilisation at 115200 baud, 100 Hz (busier direction)", f"{r['link_utilisation_115200'] * 100:.1f} %"),
+    ]
+    if "avr_tick_p99_us" in r:
+        rows.append(("AVR control tick p50 / p99 / max at 16 MHz, us (simavr cycles)",
+                     f"{r['avr_tick_p50_us']} / {r['avr_tick_p99_us']} / {r['avr_tick_max_us']}"))
+        rows.append(("  of which the CPU ran (no wait for the TX ring), us",
+                     f"{r['avr_tick_busy_p50_us']} / {r['avr_tick_busy_p99_us']} / {r['avr_tick_busy_max_us']}"))
+    width = max(len(k) for k, _ in rows)
+    lines = [f"{k:<{width}}  {v}" for k, v in rows]
+    lines.append("hypothesis update (one example into P(+) holding n-1):")
+    for row in r["closure_cost"]:
+        lines.append(f"  n={row['examples']:<3} hypotheses={row['hypotheses']:<4} {row['us']} us")
+    return "\n".join(lines)
+
+
+@dataclasses.dataclass(frozen=True)
+class Target:
+    """One speed goal of the project: ``key`` of the JSON must be at least / below ``bound``."""
+
+    what: str
+    key: str
+    bound: float
+    at_least: bool
+    unit: str = ""
+    #: Shown as value * scale (a fraction as a percentage).
+    scale: float = 1.0
+
+    def met(self, r: dict[str, Any]) -> bool:
+        value = float(r[self.key])
+        return value >= self.bound if self.at_least else value < self.bound
+
+
+#: The goals the figures are held against (100 sweep runs in under 3 minutes is 33.4 runs/min).
+TARGETS = (
+    Target("lockstep ticks/s over a pty", "ticks_per_s_pty", 5000, True),
+    Target("firmware tick p99", "firmware_tick_p99_us", 1000, False, " us"),
+    Target("one default djsm run", "run_wall_s", 5, False, " s"),
+    Target("djsm sweep --jobs 2, runs/min", "sweep_runs_per_min", 100 / 3, True),
+    Target("link utilisation at 115200 baud, 100 Hz", "link_utilisation_115200", 0.35, False, " %", 100.0),
+    Target("AVR worst control tick at 16 MHz (CPU)", "avr_tick_busy_max_us", 2000, False, " us"),
+)
+
+
+def _shown(target: Target, value: float) -> str:
+    return f"{value * target.scale:,.1f}{target.unit}"
+
+
+def readme_speed(r: dict[str, Any]) -> str:
+    """The README's speed block: the machine, the table of ``format_bench`` and the goals."""
+    m = r.get("machine", {})
+    lines = [
+        f"Measured with `djsm bench --json docs/bench.json --readme README.md` on {m.get('cores')} cores of "
+        f"{m.get('cpu')}, Python {m.get('python')}, {m.get('system')}; the table is the command's output:",
+        "",
+        "```",
+        format_bench(r),
+        "```",
+        "",
+        "| goal | bound | measured | met |",
+        "|---|---|---|---|",
+    ]
+    for t in TARGETS:
+        if t.key not in r:
+            continue  # a figure this machine could not measure (the AVR build)
+        bound = ("at least " if t.at_least else "under ") + _shown(t, t.bound)
+        lines.append(f"| {t.what} | {bound} | {_shown(t, float(r[t.key]))} | {'yes' if t.met(r) else '**no**'} |")
+    slower = 1 - r["ticks_per_s_inprocess_logged"] / r["ticks_per_s_inprocess"]
+    lines += ["", f"Over the pty the lockstep loop runs {r['ticks_per_s_pty'] / CONTROL_HZ:.0f} times faster than the "
+              f"robot's real {CONTROL_HZ} Hz. A session log attached slows the in-process loop by {slower * 100:.0f}% and takes "
+              f"{r['log_bytes_per_tick']:.0f} bytes per control tick."]
+    return "\n".join(lines)

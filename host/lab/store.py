@@ -1,0 +1,60 @@
+"""The run store of ``djsm results``: runs.jsonl, one JSON line per run, keyed by its spec.
+
+Each run is a pure function of its :class:`~host.lab.experiment.RunSpec`, so a stored
+run is as good as a new one: an interrupted regeneration resumes where it stopped and
+a reader can load every run.  The key names the variant by its feature set, so no
+rename of a preset invalidates a stored run.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+from host.lab.experiment import RunSpec
+from host.lab.presets import parse_variant
+
+
+def spec_key(spec: RunSpec) -> str:
+    """A run's key in the store: its spec with the variant as its feature set, so that
+    a preset renamed or a variant spelled another way finds the same stored run."""
+    fields = dataclasses.asdict(spec)
+    fields["variant"] = spec.variant_set().names
+    return json.dumps(fields, sort_keys=True)
+
+
+def _canonical_result(result: dict[str, Any]) -> dict[str, Any]:
+    """A stored result as a run made today reports it: the variant in its canonical
+    spelling and its ``features`` (runs stored before presets had neither)."""
+    variant = parse_variant(result["variant"])
+    result["variant"], result["features"] = variant.canonical, variant.names
+    return result
+
+
+class RunStore:
+    """runs.jsonl: one line per run, ``{"spec": ..., "result": ...}``."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.runs: dict[str, dict[str, Any]] = {}
+        if path.exists():
+            for line in path.read_text().splitlines():
+                if line.strip():
+                    row = json.loads(line)
+                    if "result_v1" not in row["result"]:
+                        continue  # judged before DESIGN section 5 changed: to be made again
+                    self.runs[spec_key(RunSpec(**row["spec"]))] = _canonical_result(row["result"])
+
+    def missing(self, specs: Iterable[RunSpec]) -> list[RunSpec]:
+        return [s for s in specs if spec_key(s) not in self.runs]
+
+    def add(self, spec: RunSpec, result: dict[str, Any]) -> None:
+        self.runs[spec_key(spec)] = result
+        with self.path.open("a") as f:
+            f.write(json.dumps({"spec": dataclasses.asdict(spec), "result": result}) + "\n")
+
+    def get(self, specs: Iterable[RunSpec]) -> list[dict[str, Any]]:
+        return [self.runs[spec_key(s)] for s in specs if spec_key(s) in self.runs]

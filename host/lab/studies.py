@@ -1,0 +1,161 @@
+"""What ``djsm results`` sweeps: the studies of docs/results.md and how many seeds each gets.
+
+A :class:`Study` is one table of the page (variants over targets, tracks and seeds);
+:class:`Plan` is the whole page, built from the command's options, every good rate's
+study paired with its untrained control.  :func:`run_study` makes what the
+:class:`~host.lab.store.RunStore` does not hold yet.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Iterable
+from typing import Any
+
+from protocol.features import BY_NAME
+from sim import BUILTIN_TRACKS
+
+from host.lab.experiment import DEFAULT_VARIANT, RunSpec
+from host.lab.presets import canonical, parse_variant
+from host.lab.store import RunStore
+from host.lab.sweep import map_runs
+
+PAPER_TARGETS = ("P2", "P1 OR P2 OR P3 OR P4")
+#: Targets the project was never tuned on (the generalisation check).
+NEW_TARGETS = ("P3", "P2 OR P3", "P1 OR P2")
+#: Track files the project was never tuned on, shipped with the results.
+NEW_TRACKS = ("docs/results/tracks/hairpin.json", "docs/results/tracks/kidney.json")
+
+#: Training cut to this (simulated seconds) is the untrained control of a variant:
+#: every good rate is shown beside it, and it must be 0 (DESIGN section 5).
+CONTROL_TRAIN_S = 0.01
+#: The presets that drive by a reflex, kept for comparison with the learned lost state.
+REFLEX_PRESETS = ("reflex_v1", "reflex_v2")
+
+
+def ablation_variants(preset: str = DEFAULT_VARIANT) -> tuple[str, ...]:
+    """What each idea adds, one at a time: ``paper+f`` for each feature f of ``preset``
+    (with what f needs), and ``preset-f`` (with what needs f), canonical spellings."""
+    features = parse_variant(preset).features
+    out = ["paper", canonical(preset)]
+    for f in sorted(features):
+        out.append(canonical("paper+" + "+".join(_with_needs(f))))
+        out.append(canonical(preset + "".join(f"-{g}" for g in sorted(_needing(f, features)))))
+    return tuple(dict.fromkeys(out))
+
+
+def _with_needs(feature: str) -> list[str]:
+    """``feature`` and the first way to meet each of its needs, recursively."""
+    names = [feature]
+    for need in BY_NAME[feature].needs:
+        names += [n for n in _with_needs(need.split("|")[0]) if n not in names]
+    return names
+
+
+def _needing(feature: str, features: Iterable[str]) -> set[str]:
+    """``feature`` and every feature of ``features`` that cannot stay without it."""
+    gone = {feature}
+    changed = True
+    while changed:
+        changed = False
+        for f in features:
+            if f in gone:
+                continue
+            if any(not any(n in set(features) - gone for n in need.split("|")) for need in BY_NAME[f].needs):
+                gone.add(f)
+                changed = True
+    return gone
+
+
+Log = Callable[[str], None]
+
+
+@dataclasses.dataclass(frozen=True)
+class Study:
+    """One table of the results: runs of some variants over targets, tracks and seeds."""
+
+    name: str
+    variants: tuple[str, ...]
+    targets: tuple[str, ...]
+    tracks: tuple[str, ...]
+    seeds: int
+    mode: str = "rl"
+    #: Training cut to this many simulated seconds (the untrained control); None: the default budget.
+    max_train_s: float | None = None
+
+    def specs(self) -> list[RunSpec]:
+        budget = {} if self.max_train_s is None else {"max_train_s": self.max_train_s}
+        return [
+            RunSpec(target=t, seed=s, track=tr, variant=v, mode=self.mode, **budget)  # type: ignore[arg-type]
+            for v in self.variants for t in self.targets for tr in self.tracks
+            for s in range(1, self.seeds + 1)
+        ]
+
+    def control(self) -> "Study":
+        """The same runs with nothing learned."""
+        return dataclasses.replace(self, name=f"{self.name} control", max_train_s=CONTROL_TRAIN_S)
+
+
+def _identity(variant: str, target: str, seed: int, mode: str, track_name: str,
+              untrained: bool) -> tuple[str, str, int, str, str, bool]:
+    return (canonical(variant), target, seed, mode, track_name, untrained)
+
+
+def run_study(study: Study, store: RunStore, jobs: int, log: Log, run: bool = True) -> list[dict[str, Any]]:
+    """The runs of ``study``, making those the store does not hold yet (unless ``run`` is off)."""
+    specs = study.specs()
+    todo = store.missing(specs)
+    if todo and not run:
+        log(f"{study.name}: {len(todo)} of {len(specs)} runs missing; the page shows the others")
+    elif todo:
+        log(f"{study.name}: {len(todo)} of {len(specs)} runs to do")
+        names = {tr: RunSpec(track=tr).load_track().name for tr in study.tracks}
+        by_identity = {_identity(s.variant, s.target, s.seed, s.mode, names[s.track],
+                                 s.max_train_s == CONTROL_TRAIN_S): s for s in todo}
+        done = [0]
+
+        def save(result: dict[str, Any]) -> None:
+            key = _identity(result["variant"], result["target"], result["seed"], result["mode"], result["track"],
+                            result["training"]["max_train_s"] == CONTROL_TRAIN_S)
+            store.add(by_identity[key], result)
+            done[0] += 1
+            if done[0] % 25 == 0 or done[0] == len(todo):
+                log(f"  {study.name}: {done[0]}/{len(todo)}")
+
+        map_runs(todo, jobs, save)
+    return store.get(specs)
+
+
+@dataclasses.dataclass(frozen=True)
+class Plan:
+    """How many seeds each part of the page gets (the command's options)."""
+
+    seeds: int = 100
+    ablation_seeds: int = 30
+    baseline_seeds: int = 10
+    teacher_seeds: int = 10
+    recommended: str = DEFAULT_VARIANT
+    ablation: tuple[str, ...] = ()
+    reflexes: tuple[str, ...] = REFLEX_PRESETS
+    tracks: tuple[str, ...] = tuple(BUILTIN_TRACKS)
+    new_tracks: tuple[str, ...] = NEW_TRACKS
+    new_targets: tuple[str, ...] = NEW_TARGETS
+    budgets: tuple[float, ...] = (15.0, 30.0, 60.0, 120.0, 300.0)
+    teacher_variants: tuple[str, ...] = ("paper", "paper+exact", DEFAULT_VARIANT)
+
+    def studies(self) -> dict[str, Study]:
+        """Every study and, for those a good rate is read from, its untrained control."""
+        first = self.tracks[:1]
+        main = {
+            "reproduction": Study("reproduction", ("paper",), PAPER_TARGETS, self.tracks, self.seeds),
+            "recommended": Study("recommended", (self.recommended,), PAPER_TARGETS, self.tracks, self.seeds),
+            "reflex": Study("reflex", self.reflexes, PAPER_TARGETS, self.tracks, self.ablation_seeds),
+            "ablation": Study("ablation", self.ablation or ablation_variants(self.recommended), PAPER_TARGETS,
+                              first, self.ablation_seeds),
+            "generalisation": Study("generalisation", (self.recommended,), self.new_targets + PAPER_TARGETS[:1],
+                                    self.new_tracks + first, self.ablation_seeds),
+        }
+        controls = {f"{name} control": study.control() for name, study in main.items()}
+        teacher = Study("teacher", self.teacher_variants, PAPER_TARGETS[:1], self.tracks, self.teacher_seeds,
+                        mode="teacher")
+        return {**main, **controls, "teacher": teacher, "teacher control": teacher.control()}

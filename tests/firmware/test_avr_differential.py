@@ -1,0 +1,154 @@
+"""The C firmware in simavr against the model: the same frames in, the same frames out.
+
+For one config and seed the host runs the same closed loop (training by
+reinforcement, then work mode from an evaluation start) on the model in this
+process and on the AVR over a real pty.  Every frame the firmware sends must be
+the model's byte for byte, with its sequence number, except the RAM figure that
+HELLO and TELEMETRY report (the real build's, by design); since the loop is
+closed, equal answers also mean the AVR was fed the same SENSORS stream.  Both end
+with the same knowledge base.  A short ``djsm run --avr`` writes the JSON of the
+same run on the model, timing and that RAM figure aside.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from host.lab.experiment import RunSpec, run_experiment
+from host.lab.presets import parse_variant
+from host.runtime import flasher
+from host.runtime.firmware_process import firmware_link
+from host.runtime.link import Link
+from host.runtime.session import KbSnapshot, Session
+from protocol import ConflictPolicy, FirmwareConfig, Frame, KbClear, Message, Mode, MsgType
+from sim import LineWorld, load_track
+from sim.evaluation import evaluation_starts
+from paths import RING
+
+TRACKS = (RING, "oval")
+SEEDS = (1, 2, 3)
+PRESETS = ("paper", "default")
+TRAIN_TICKS = 900
+WORK_TICKS = 250
+#: Where HELLO and TELEMETRY carry ram_used (payload offsets): the real build's figure.
+RAM_FIELD = {MsgType.HELLO: 7, MsgType.TELEMETRY: 34}
+
+
+@pytest.fixture(autouse=True)
+def _needs_avr(avr_built: None) -> Iterator[None]:
+    yield
+
+
+def normalised(frame: Frame) -> tuple[int, int, bytes]:
+    payload = frame.payload
+    at = RAM_FIELD.get(frame.type)
+    if at is not None:
+        payload = payload[:at] + b"\0\0" + payload[at + 2:]
+    return frame.type, frame.seq, payload
+
+
+def closed_loop(where: str, variant: str, seed: int, track_name: str, conflict: int = ConflictPolicy.SPECIFIC,
+                target: str = "P2", train_ticks: int = TRAIN_TICKS) -> tuple[list, list, KbSnapshot]:
+    """Frames the firmware sent, frames the host sent, and the final knowledge base."""
+    rx: list[tuple[int, int, bytes]] = []
+    tx: list[tuple[int, int, bytes]] = []
+
+    def attach(link: Link) -> None:
+        def tap(direction: str, frame: Frame, msg: Message | None) -> None:
+            (rx if direction == "rx" else tx).append(normalised(frame))
+        link.taps.append(tap)
+
+    config = FirmwareConfig(seed=seed, target=target, features=parse_variant(variant).bits, conflict=conflict)
+    track = load_track(track_name)
+    with firmware_link(where, attach=attach) as link:
+        flasher.upload(link, config)
+        link.command(KbClear())
+        session = Session(link, LineWorld(track), track)
+        session.follow_kb(KbSnapshot())
+        session.set_mode(Mode.LEARN_RL)
+        obs = session.world.reset(seed=seed)
+        for _ in range(train_ticks):
+            drive = session.tick(obs)
+            obs = session.world.step(drive.pwm_left, drive.pwm_right)
+        session.set_mode(Mode.WORK)
+        obs = session.world.reset(seed=seed, pose=evaluation_starts(track)[0])
+        for _ in range(WORK_TICKS):
+            drive = session.tick(obs)
+            obs = session.world.step(drive.pwm_left, drive.pwm_right)
+        session.set_mode(Mode.IDLE)
+        kb = session.read_kb()
+        session.status()
+    return rx, tx, kb
+
+
+@pytest.mark.parametrize("track", TRACKS, ids=("ring", "oval"))
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("variant", PRESETS)
+def test_the_avr_answers_as_the_model_byte_for_byte(variant: str, seed: int, track: str) -> None:
+    model_rx, model_tx, model_kb = closed_loop("inprocess", variant, seed, track)
+    avr_rx, avr_tx, avr_kb = closed_loop("avr", variant, seed, track)
+    assert len(avr_rx) == len(model_rx)
+    for i, (want, got) in enumerate(zip(model_rx, avr_rx)):
+        assert got == want, f"frame {i} of the firmware differs: model {want}, avr {got}"
+    assert avr_tx == model_tx  # hence the same SENSORS stream
+    assert avr_kb == model_kb
+    kinds = {t for t, _, _ in model_rx}
+    assert {MsgType.DRIVE, MsgType.EVENT}.issubset(kinds)
+    assert model_kb.examples_pos or model_kb.examples_neg
+
+
+#: The switches neither preset sets, the other conflict policies, other targets.
+OTHERS = [
+    ("paper+forward+retreat+patient+eager+negcases", ConflictPolicy.FIRST, "P2"),
+    ("default+always+negcases", ConflictPolicy.VOTE, "P1 OR P2"),
+    ("jsm_v1+patient", ConflictPolicy.RANDOM, "P2 AND NOT P3"),
+    ("reflex_v1+crossing+eager", ConflictPolicy.SPECIFIC, "(P2 | P3)"),
+    # Memory pairs in the state and the exact example first.
+    ("reflex_v2+side+sighted+exact", ConflictPolicy.SPECIFIC, "P2"),
+    ("paper+side+exact", ConflictPolicy.VOTE, "P2"),
+    ("jsm_v1+sighted+wide+side", ConflictPolicy.FIRST, "P1 OR P2"),
+]
+
+
+@pytest.mark.parametrize("variant, conflict, target", OTHERS, ids=[v for v, _, _ in OTHERS])
+def test_every_other_switch_and_conflict_policy_answers_as_the_model(variant: str, conflict: int,
+                                                                     target: str) -> None:
+    model = closed_loop("inprocess", variant, 4, RING, conflict, target, train_ticks=600)
+    board = closed_loop("avr", variant, 4, RING, conflict, target, train_ticks=600)
+    assert board[0] == model[0] and board[1] == model[1] and board[2] == model[2]
+
+
+def test_a_short_djsm_run_on_the_avr_writes_the_models_json(tmp_path: Path) -> None:
+    runs = {}
+    for where in ("--avr", "--inprocess"):
+        out = tmp_path / f"run{where}.json"
+        p = subprocess.run([sys.executable, "-m", "host.cli", "run", where, "--track", RING, "--seed", "3",
+                            "--max-train-s", "20", "--quiet", "--log", str(tmp_path / f"run{where}.jsonl"),
+                            "--json", str(out)],
+                           capture_output=True, text=True, timeout=300, stdin=subprocess.DEVNULL)
+        assert p.returncode == 0, p.stderr
+        runs[where] = json.loads(out.read_text())
+    avr, model = runs["--avr"], runs["--inprocess"]
+    assert avr["timing"]["where"] == "avr"
+    assert avr["firmware"]["ram_used"] <= 2048 and avr["firmware"]["ram_used"] != model["firmware"]["ram_used"]
+    for r in (avr, model):
+        r.pop("timing")
+        r["firmware"].pop("ram_used")
+    assert avr == model
+    assert avr["training"]["sim_seconds"] <= 20.0 and avr["link"]["crc_errors"] == 0
+
+
+def test_a_teacher_run_on_the_avr_is_the_models() -> None:
+    spec = RunSpec(seed=2, track=RING, variant="paper", mode="teacher", max_train_s=4.0)
+    model = run_experiment(spec, where="inprocess")
+    board = run_experiment(spec, where="avr")
+    for r in (model, board):
+        r.pop("timing")
+        r["firmware"].pop("ram_used")
+    assert board == model and model["training"]["examples_pos"] > 0

@@ -1,0 +1,66 @@
+"""djsm results: every table comes from stored runs; a second call resumes and redoes nothing."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from host.doc_blocks import read_block
+from host.lab.pages import regenerate
+from host.lab.presets import canonical
+from host.lab.store import RunStore, spec_key
+from host.lab.studies import Plan
+from paths import RING
+
+
+@pytest.mark.slow
+def test_regenerate_writes_the_page_from_runs_and_resumes(tmp_path: Path) -> None:
+    plan = Plan(seeds=1, ablation_seeds=1, baseline_seeds=1, teacher_seeds=1, tracks=(RING,),
+                new_tracks=(), new_targets=("P3",), ablation=("paper", "forward"), budgets=(10.0,),
+                reflexes=("reflex_v2",), teacher_variants=("paper+exact",))
+    logged: list[str] = []
+    readme = tmp_path / "README.md"
+    readme.write_text("intro\n<!-- djsm:learning -->\n<!-- /djsm:learning -->\nrest\n")
+    page = regenerate(tmp_path, plan, 2, logged.append, {"cores": 2, "cpu": "test", "python": "3"}, readme=readme)
+    text = page.read_text()
+    store = RunStore(tmp_path / "results" / "runs.jsonl")
+    runs = list(store.runs.values())
+    planned = {spec_key(s) for study in plan.studies().values() for s in study.specs()}
+    assert set(store.runs) == planned
+    for r in runs:
+        assert f"{r['result']}" in text
+    assert "## 1. The paper's method" in text and "11223344 FBLR" in text
+    assert "| reflex_v2 | P2 | ring |" in text, "the reflex presets have their table"
+    controls = [r for r in runs if r["training"]["max_train_s"] == 0.01]
+    assert controls and all(r["result"] == "bad" for r in controls), "every untrained control is bad"
+    assert "untrained control" in text and "paper+exact" in text
+    block = read_block(readme.read_text(), "learning")
+    paper_good = sum(r["result"] == "good" for r in runs if r["variant"] == "paper" and r["target"] == "P2"
+                     and r["mode"] == "rl" and r["training"]["max_train_s"] != 0.01)
+    assert f"| P2 | ring | {paper_good}/1 (control 0/1" in block and readme.read_text().endswith("rest\n")
+    for png in ("good_rate.png", "training.png", "ablation.png"):
+        data = (tmp_path / "results" / png).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 1000
+    baseline_rows = [json.loads(l) for l in (tmp_path / "results" / "baseline.jsonl").read_text().splitlines()]
+    assert {r["method"] for r in baseline_rows} == {"djsm", "qlearning"}
+    before = (tmp_path / "results" / "runs.jsonl").read_text()
+    logged.clear()
+    regenerate(tmp_path, plan, 2, logged.append, {"cores": 2})
+    assert (tmp_path / "results" / "runs.jsonl").read_text() == before, "a second call redoes nothing"
+    assert not any("to do" in line for line in logged)
+
+
+def test_the_baseline_cache_tells_djsm_variants_apart(tmp_path: Path) -> None:
+    from host.lab.pages import _baseline_section
+
+    logged: list[str] = []
+    for variant in ("paper", "forward", "paper"):
+        plan = Plan(baseline_seeds=1, tracks=(RING,), budgets=(5.0,), recommended=variant)
+        logged.clear()
+        text = _baseline_section(plan, 1, logged.append, tmp_path)
+        assert f"DJSM variant {canonical(variant)}" in text
+    assert not logged, "a variant measured before is not run again"
+    rows = [json.loads(line) for line in (tmp_path / "baseline.jsonl").read_text().splitlines()]
+    assert sorted(r.get("variant", "-") for r in rows if r["method"] == "djsm") == ["forward"] * 2 + ["paper"] * 2, "stored as spelled; keyed by features"

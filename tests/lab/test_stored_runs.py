@@ -1,0 +1,62 @@
+"""A run is a pure function of its spec: stored runs made again give the same knowledge
+base, training figures and verdicts, whatever the variant's spelling when it was stored.
+
+This holds the restructurings of the code to "no change of behaviour": a change that
+alters a stored run must regenerate the store (``djsm results``) in the same change.
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from host.lab.experiment import RunSpec, run_experiment
+from host.lab.presets import canonical, parse_variant
+from host.lab.store import RunStore, spec_key
+from paths import REPO
+
+pytestmark = pytest.mark.slow  # many full runs: left out of the fast inner loop
+
+STORE = REPO / "docs" / "results" / "runs.jsonl"
+#: (variant, seed): paper twice, the recommended preset, and a reflex preset.
+SAMPLE = (("paper", 4), ("paper", 3), ("default", 3), ("reflex_v2", 2))
+TRAINING_KEYS = ("sim_seconds", "laps", "complete", "examples_pos", "examples_neg", "homes", "unknown_states",
+                 "classified")
+
+
+def _stored(variant: str, seed: int) -> tuple[dict, dict]:
+    for line in STORE.read_text().splitlines():
+        row = json.loads(line)
+        spec = row["spec"]
+        if (canonical(spec["variant"]), spec["seed"], spec["target"], spec["track"], spec["mode"],
+                spec["max_train_s"]) == (canonical(variant), seed, "P2", "oval", "rl", 300.0) \
+                and "result_v1" in row["result"]:
+            return spec, row["result"]
+    raise AssertionError(f"no stored run of {variant} seed {seed}")
+
+
+@pytest.mark.parametrize(("variant", "seed"), SAMPLE, ids=[f"{canonical(v)}-{s}" for v, s in SAMPLE])
+def test_a_stored_run_made_again_is_the_same(variant: str, seed: int) -> None:
+    spec_row, stored = _stored(variant, seed)
+    spec = RunSpec(**{**spec_row, "variant": canonical(variant)})
+    fresh = run_experiment(spec, where="inprocess")
+    for key in ("positive", "negative", "examples"):
+        assert fresh[key] == stored[key], key
+    for key in TRAINING_KEYS:
+        assert fresh["training"][key] == stored["training"][key], key
+    assert (fresh["result"], fresh["result_v1"]) == (stored["result"], stored["result_v1"])
+    assert fresh["evaluation"]["starts"] == stored["evaluation"]["starts"]
+    assert fresh["variant"] == canonical(variant) and fresh["features"] == RunStore(STORE).get([spec])[0]["features"]
+
+
+def test_the_store_finds_a_run_by_its_features_whatever_the_spelling() -> None:
+    store = RunStore(STORE)
+    long = RunSpec(variant="forward_closed_ban_goal", seed=1, track="oval")
+    for spelling in ("jsm_v1", "paper+forward+closed+ban+goal", "analogy_v1-analogy-approach-strict"):
+        assert spec_key(RunSpec(variant=spelling, seed=1, track="oval")) == spec_key(long)
+    assert spec_key(RunSpec(variant="jsm_v1+strict", seed=1, track="oval")) != spec_key(long)
+    default = RunSpec(variant="default", seed=1, track="oval")
+    spelled = RunSpec(variant="paper+" + "+".join(parse_variant("default").names), seed=1, track="oval")
+    assert store.get([default]) and store.get([spelled]) == store.get([default])
+    assert store.get([default])[0]["variant"] == canonical("default")

@@ -1,0 +1,99 @@
+"""``djsm report`` and the sweep figure: valid, non-empty PNGs and a summary page."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from matplotlib.image import imread
+from test_log import RING, LoggedRun, logged_run
+
+from host import cli
+from host.lab.experiment import RunSpec, run_experiment
+from host.lab.sweep import map_runs, seed_specs, summary_figure
+from host.logs.reader import read_log
+from host.logs.writer import SessionLog
+from host.ui.report import make_report, series
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory: pytest.TempPathFactory) -> LoggedRun:
+    return logged_run(tmp_path_factory.mktemp("report"), seed=2, max_train_s=20.0)
+
+
+def assert_png(path: Path, min_size: tuple[int, int] = (400, 300)) -> None:
+    """A real image: the PNG signature, the size asked for, and more than one colour."""
+    assert path.read_bytes()[:8] == PNG_MAGIC, path
+    pixels = imread(path)
+    assert pixels.shape[1] >= min_size[0] and pixels.shape[0] >= min_size[1], pixels.shape
+    assert float(np.std(pixels[..., :3])) > 0.01, f"{path} is blank"
+
+
+def test_report_writes_the_figures_and_a_summary(run: LoggedRun, tmp_path: Path) -> None:
+    files = make_report(run.log, tmp_path / "out")
+    names = [f.name for f in files]
+    assert names == ["path.png", "learning.png", "timeline.png", "summary.md"]
+    for f in files[:-1]:
+        assert_png(f)
+    page = (tmp_path / "out" / "summary.md").read_text()
+    for image in names[:-1]:
+        assert f"]({image})" in page
+    assert f"**Result: {run.result['result']}**" in page
+    assert "11223344 FBLR" in page and all(w in page for w in run.result["positive"])
+    assert f"| HOMEs | {run.counters.homes} |" in page
+
+
+def test_the_figures_plot_what_the_log_holds(run: LoggedRun) -> None:
+    s = series(read_log(run.log))
+    assert len(s.ticks_s) == len(s.drive_s) == run.counters.ticks
+    assert len(s.home_s) == run.counters.homes > 0
+    assert s.learn[-1][:2] == (run.counters.examples_pos, run.counters.examples_neg)
+    assert [p for p, _ in s.phases] == ["training"] + ["evaluation"] * 4
+    assert s.unknown_s and all(a <= b for a, b in zip(s.ticks_s, s.ticks_s[1:]))
+
+
+def test_djsm_report_on_a_log_without_a_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "kb.jsonl"
+    with SessionLog(path, "kb") as log:
+        log.event("note")
+    assert cli.main(["report", str(path), "-o", str(tmp_path / "r")]) == 0
+    printed = capsys.readouterr().out.split()
+    assert [Path(p).name for p in printed] == ["learning.png", "timeline.png", "summary.md"]
+    for p in printed[:-1]:
+        assert Path(p).read_bytes()[:8] == PNG_MAGIC and Path(p).stat().st_size > 5000
+    assert "# djsm kb" in Path(printed[-1]).read_text()
+
+
+def test_sweep_summary_figure(tmp_path: Path) -> None:
+    runs = map_runs(seed_specs(RunSpec(track=RING, max_train_s=15.0), [1, 2]), jobs=1)
+    out = summary_figure(runs, tmp_path / "sweep.png", "target P2")
+    assert_png(out)
+
+
+def test_djsm_sweep_figure_option(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "s.png"
+    code = cli.main(["sweep", "--target", "P2", "--seeds", "1", "--track", RING, "--max-train-s", "10",
+                     "--quiet", "--figure", str(out)])
+    assert code == 0 and f"figure: {out}" in capsys.readouterr().out
+    assert_png(out)
+
+
+def test_report_of_an_evaluation_without_training(tmp_path: Path) -> None:
+    from host.lab.experiment import evaluate_only
+
+    flash = tmp_path / "robot.flash"
+    path = tmp_path / "eval.jsonl"
+    spec = RunSpec(seed=5, track=RING, max_train_s=10.0)
+    run_experiment(spec, where="inprocess", flash=str(flash))
+    with SessionLog(path, "evaluate") as log:
+        log.meta(track=spec.load_track().to_dict())
+        result = evaluate_only("inprocess", str(flash), RING, seed=5, on_tick=log.on_tick, attach=log.attach)
+        log.event("result", result=result)
+    files = make_report(path, tmp_path / "r")
+    assert [f.name for f in files] == ["path.png", "learning.png", "timeline.png", "summary.md"]
+    assert_png(files[0])
+    page = files[-1].read_text()
+    assert f"**Result: {result['result']}**" in page and "Training:" not in page
