@@ -14,11 +14,12 @@ from __future__ import annotations
 
 import functools
 import statistics
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from protocol import FirmwareConfig
 from sim import LineWorld, Observation, Track
+from sim.track import Pose
 from sim.evaluation import (V1, V2, Criteria, StartJudge, evaluation_starts, judge_start, result_of,
                             teacher_two_lap_seconds)
 
@@ -52,58 +53,71 @@ def time_limit_s(track: Track, config: FirmwareConfig, criteria: Criteria = V2) 
     return criteria.time_limit_factor * teacher_seconds(track, config, criteria)
 
 
-def evaluate_controller(world: LineWorld, config: FirmwareConfig, controller: JudgedController,
-                        before_start: Callable[[], None] | None = None) -> dict[str, Any]:
-    """The ``evaluation`` block of a run: every start under both definitions.
+def judge_one(world: LineWorld, config: FirmwareConfig, controller: JudgedController, pose: Pose,
+              seed: int | None = None) -> dict[str, Any]:
+    """One start of DESIGN section 5 from ``pose`` under both definitions: its JSON.
 
-    ``config`` gives the move table (F, B, L, R) and the thresholds the teacher's
-    reference time is measured with; ``before_start`` is called before each start (a
-    firmware is put into work mode).
-    """
+    ``seed`` reseeds the world's sensor noise first (None: the stream goes on)."""
     track = world.track
     limit, limit_v1 = time_limit_s(track, config, V2), time_limit_s(track, config, V1)
-    starts = []
-    for pose in evaluation_starts(track):
-        if before_start is not None:
-            before_start()
-        judge = StartJudge(track, limit, on_line_progress=V2.on_line_progress)
-        judge_v1 = StartJudge(track, limit_v1, on_line_progress=V1.on_line_progress)
-        ticks = [0, 0]  # ticks of the start under V2, and those the knowledge base drove
+    judge = StartJudge(track, limit, on_line_progress=V2.on_line_progress)
+    judge_v1 = StartJudge(track, limit_v1, on_line_progress=V1.on_line_progress)
+    ticks = [0, 0]  # ticks of the start under V2, and those the knowledge base drove
 
-        def drive(obs: Observation) -> tuple[int, int]:
-            left, right, learned = controller(obs)
-            if not judge.done:
-                ticks[0] += 1
-                ticks[1] += learned
-            return left, right
+    def drive(obs: Observation) -> tuple[int, int]:
+        left, right, learned = controller(obs)
+        if not judge.done:
+            ticks[0] += 1
+            ticks[1] += learned
+        return left, right
 
-        judge_start(world, drive, pose, (judge, judge_v1))
-        now, before = result_of(judge), result_of(judge_v1)
-        share = ticks[1] / ticks[0] if ticks[0] else 0.0
-        driven = share >= RULE_SHARE_MIN
-        starts.append({
-            "passed": now.passed and driven,
-            "laps": round(now.laps, 3),
-            "sim_seconds": round(now.sim_seconds, 3),
-            # A start that made its laps by what is not knowledge fails by that.
-            "reason": REASON_RULE_SHARE if now.passed and not driven else now.reason,
-            "rule_share": round(share, 4),
-            "two_laps_s": round(now.sim_seconds if now.passed else limit, 3),
-            "v1": {"passed": before.passed, "laps": round(before.laps, 3),
-                   "sim_seconds": round(before.sim_seconds, 3), "reason": before.reason},
-        })
+    judge_start(world, drive, pose, (judge, judge_v1), seed)
+    now, before = result_of(judge), result_of(judge_v1)
+    share = ticks[1] / ticks[0] if ticks[0] else 0.0
+    driven = share >= RULE_SHARE_MIN
+    return {
+        "passed": now.passed and driven,
+        "laps": round(now.laps, 3),
+        "sim_seconds": round(now.sim_seconds, 3),
+        # A start that made its laps by what is not knowledge fails by that.
+        "reason": REASON_RULE_SHARE if now.passed and not driven else now.reason,
+        "rule_share": round(share, 4),
+        "two_laps_s": round(now.sim_seconds if now.passed else limit, 3),
+        "v1": {"passed": before.passed, "laps": round(before.laps, 3),
+               "sim_seconds": round(before.sim_seconds, 3), "reason": before.reason},
+    }
+
+
+def evaluation_block(track: Track, config: FirmwareConfig, starts: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """The ``evaluation`` block of a run from its starts' JSON, in the order of the poses."""
     teacher = teacher_seconds(track, config, V2)
     return {
         "starts_passed": sum(s["passed"] for s in starts),
         "laps": round(sum(abs(s["laps"]) for s in starts), 3),
-        "time_limit_s": round(limit, 3),
+        "time_limit_s": round(time_limit_s(track, config, V2), 3),
         "rule_share": min(s["rule_share"] for s in starts),
         "lap_time_ratio": round(statistics.median(s["two_laps_s"] for s in starts) / teacher, 3),
         "teacher_two_laps_s": round(teacher, 3),
         "starts_passed_v1": sum(s["v1"]["passed"] for s in starts),
-        "time_limit_v1_s": round(limit_v1, 3),
-        "starts": starts,
+        "time_limit_v1_s": round(time_limit_s(track, config, V1), 3),
+        "starts": list(starts),
     }
+
+
+def evaluate_controller(world: LineWorld, config: FirmwareConfig, controller: JudgedController,
+                        before_start: Callable[[], None] | None = None) -> dict[str, Any]:
+    """Every start on one world, one after the other (the sensor noise goes on from
+    start to start): the ``evaluation`` block.
+
+    ``config`` gives the move table (F, B, L, R) and the thresholds the teacher's
+    reference time is measured with; ``before_start`` is called before each start.
+    """
+    starts = []
+    for pose in evaluation_starts(world.track):
+        if before_start is not None:
+            before_start()
+        starts.append(judge_one(world, config, controller, pose))
+    return evaluation_block(world.track, config, starts)
 
 
 def verdicts(evaluation: dict[str, Any]) -> dict[str, str]:
