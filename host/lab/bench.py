@@ -13,6 +13,8 @@ from __future__ import annotations
 import dataclasses
 import json
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from collections.abc import Callable
@@ -46,6 +48,7 @@ from host.runtime.firmware_process import FirmwareProcess, InProcessFirmware
 from host.runtime.link import Link
 from host.runtime.session import Session
 from host.runtime.transports.memory import memory_pair
+from host.runtime.transports.pty import PtyPort
 
 CONTROL_HZ = 100
 #: Default runs timed for ``run_wall_s`` (each takes seconds; the pty figure has more).
@@ -115,6 +118,55 @@ def firmware_tick_times(ticks: int, seed: int = 4) -> list[float]:
         assert host_end is link.port
         fw.__exit__()
     return times
+
+
+#: The link ceiling's partner: reads a SENSORS-sized frame, answers a DRIVE-sized one,
+#: nothing else (argv: device, bytes in, bytes out).  Opened as the firmware opens its port.
+_ECHO = """
+import os, sys, termios, tty
+fd = os.open(sys.argv[1], os.O_RDWR | os.O_NOCTTY)
+tty.setraw(fd, termios.TCSANOW)
+n_in, reply = int(sys.argv[2]), b"\\x55" * (int(sys.argv[3]) - 1) + b"\\x00"
+os.write(fd, b"\\x00")
+got = 0
+while True:
+    data = os.read(fd, 4096)
+    if not data:
+        break
+    got += len(data)
+    while got >= n_in:
+        got -= n_in
+        os.write(fd, reply)
+"""
+
+
+def pty_ceiling_ticks_per_s(rounds: int, repeats: int) -> float:
+    """Round trips per second of a SENSORS-sized frame and a DRIVE-sized reply over a pty
+    between two processes doing nothing else: the most the lockstep loop could reach
+    over this link (the host's side reads with the link's own transport)."""
+    n_in = len(encode_message(Sensors(123456, (100, 900, 850, 120)), 7))
+    n_out = len(encode_message(Drive(123456, 3, 0, 150, Source.HYPOTHESIS), 7))
+    port = PtyPort()
+    child = subprocess.Popen([sys.executable, "-c", _ECHO, port.device, str(n_in), str(n_out)])
+    frame = b"\x55" * (n_in - 1) + b"\x00"
+    rates = []
+    try:
+        port.timeout = 5.0
+        if port.read_available(wait=True) != b"\x00":
+            raise FirmwareProcessError("the pty echo process did not start")
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            for _ in range(rounds):
+                port.write(frame)
+                got = 0
+                while got < n_out:
+                    got += len(port.read_available(wait=True))
+            rates.append(rounds / (time.perf_counter() - t0))
+    finally:
+        child.kill()
+        child.wait()
+        port.close()
+    return statistics.median(rates)
 
 
 #: The clock of the ATmega328P board the firmware is built for (the .mmcu section says so to simavr).
@@ -262,6 +314,13 @@ def run_bench(quick: bool = False, log: Callable[[str], None] = print, track: st
     results["closure_cost"] = closure_cost_table((1, 8, 31) if quick else (1, 4, 8, 16, 24, 31))
     log("simulator step ...")
     results["sim_step_us"] = round(sim_step_us(1000 if quick else 5000), 1)
+    log("the link's ceiling: pty round trips between two processes doing nothing else ...")
+    results["pty_ceiling_ticks_per_s"] = round(pty_ceiling_ticks_per_s(ticks, repeats), 1)
+    results["pty_share_of_ceiling"] = round(results["ticks_per_s_pty"] / results["pty_ceiling_ticks_per_s"], 3)
+    # Pure compute: the simulator's step and the firmware's tick alone, back to back.
+    compute = 1e6 / (results["sim_step_us"] + results["firmware_tick_p50_us"])
+    results["compute_ticks_per_s"] = round(compute, 1)
+    results["inprocess_share_of_compute"] = round(results["ticks_per_s_inprocess"] / compute, 3)
     results.update(codec_us(2000 if quick else 20000))
     bytes_per_s = DEFAULT_BAUD / BITS_PER_BYTE_8N1
     # Each direction of a UART has the whole line rate; the busier one (host->fw,
@@ -292,6 +351,18 @@ def run_bench(quick: bool = False, log: Callable[[str], None] = print, track: st
     return results
 
 
+def _ceiling_rows(r: dict[str, Any]) -> list[tuple[str, Any]]:
+    """The ceilings and the loops' shares of them (absent from a bench JSON made before them)."""
+    if "pty_ceiling_ticks_per_s" not in r:
+        return []
+    return [
+        ("pty ceiling: round trips/s, SENSORS + DRIVE sized, 2 bare processes", r["pty_ceiling_ticks_per_s"]),
+        ("  lockstep over the pty as a share of it", f"{r['pty_share_of_ceiling'] * 100:.0f} %"),
+        ("compute ceiling: ticks/s of simulator step + firmware tick alone", r["compute_ticks_per_s"]),
+        ("  lockstep in process as a share of it", f"{r['inprocess_share_of_compute'] * 100:.0f} %"),
+    ]
+
+
 def format_bench(r: dict[str, Any]) -> str:
     rows = [
         ("lockstep ticks/s over a pty (firmware process)", r["ticks_per_s_pty"]),
@@ -300,6 +371,7 @@ def format_bench(r: dict[str, Any]) -> str:
         ("session log, bytes per control tick", r["log_bytes_per_tick"]),
         ("firmware tick p50 / p99 / max, us", f"{r['firmware_tick_p50_us']} / {r['firmware_tick_p99_us']} / {r['firmware_tick_max_us']}"),
         ("simulator step (physics + sensors), us", r["sim_step_us"]),
+        *_ceiling_rows(r),
         ("encode / decode SENSORS, us", f"{r['encode_sensors_us']} / {r['decode_sensors_us']}"),
         ("encode / decode DRIVE, us", f"{r['encode_drive_us']} / {r['decode_drive_us']}"),
         (f"one default djsm run, wall s (median of {RUN_REPEATS})", r["run_wall_s"]),
@@ -334,15 +406,15 @@ class Target:
 
     def met(self, r: dict[str, Any]) -> bool:
         value = float(r[self.key])
-        return value >= self.bound if self.at_least else value < self.bound
+        return value >= self.bound if self.at_least else value <= self.bound
 
 
-#: The goals the figures are held against (100 sweep runs in under 3 minutes is 33.4 runs/min).
+#: The goals the figures are held against.
 TARGETS = (
     Target("lockstep ticks/s over a pty", "ticks_per_s_pty", 5000, True),
     Target("firmware tick p99", "firmware_tick_p99_us", 1000, False, " us"),
-    Target("one default djsm run", "run_wall_s", 5, False, " s"),
-    Target("djsm sweep --jobs 2, runs/min", "sweep_runs_per_min", 100 / 3, True),
+    Target("one default djsm run over the pty", "run_wall_s", 2.0, False, " s"),
+    Target("djsm sweep --jobs 2, runs/min", "sweep_runs_per_min", 100, True),
     Target("link utilisation at 115200 baud, 100 Hz", "link_utilisation_115200", 0.35, False, " %", 100.0),
     Target("AVR worst control tick at 16 MHz (CPU)", "avr_tick_busy_max_us", 2000, False, " us"),
 )
@@ -369,7 +441,7 @@ def readme_speed(r: dict[str, Any]) -> str:
     for t in TARGETS:
         if t.key not in r:
             continue  # a figure this machine could not measure (the AVR build)
-        bound = ("at least " if t.at_least else "under ") + _shown(t, t.bound)
+        bound = ("at least " if t.at_least else "at most ") + _shown(t, t.bound)
         lines.append(f"| {t.what} | {bound} | {_shown(t, float(r[t.key]))} | {'yes' if t.met(r) else '**no**'} |")
     slower = 1 - r["ticks_per_s_inprocess_logged"] / r["ticks_per_s_inprocess"]
     lines += ["", f"Over the pty the lockstep loop runs {r['ticks_per_s_pty'] / CONTROL_HZ:.0f} times faster than the "
