@@ -1,7 +1,9 @@
 """How the built-in tracks are drawn; ``python -m sim.track_shapes`` rewrites their JSON.
 
 The shipped files in ``sim/tracks/`` are what the sim loads; these builders only exist so
-the files can be regenerated and checked (a test asserts they still agree).  All three
+the files can be regenerated and checked (a test asserts they still agree).  The
+never-tuned tracks of the results (``UNTUNED``) are drawn here too and shipped in
+``docs/results/tracks/``.  All three
 share the field (2.0 x 1.5 m) and electrical tape (0.02 m wide).  Curves are sampled
 about every centimetre and coordinates rounded to 0.1 mm so the JSON round-trips exactly.
 
@@ -92,6 +94,44 @@ def sbend() -> Track:
     return _track("sbend", raw, home_s=s[-1] / 4)
 
 
+def zigzag(turn_deg: float, width_m: float, segments: int = 8) -> Track:
+    """A rectangle whose top is a zigzag: sharp corners of ``turn_deg`` to the left and
+    to the right in turn, tape ``width_m`` wide, counter-clockwise.
+
+    The zigzag's first leg climbs to the west by half the turn and each corner turns it
+    by the whole turn, left and right in turn, so the corners where it meets the sides
+    turn by 90 degrees less half the turn; the two bottom corners are 90 degrees."""
+    half = math.radians(turn_deg) / 2
+    x0, x1, y_bottom, y_top = 0.35, 1.65, 0.35, 1.05
+    run = (x1 - x0) / segments
+    rise = run * math.tan(half)
+    raw = [(1.0, y_bottom), (x1, y_bottom)]
+    raw += [(x1 - i * run, y_top + (rise if i % 2 else 0.0)) for i in range(segments + 1)]
+    raw += [(x0, y_bottom)]
+    points = np.round(np.array(raw, dtype=np.float64), _DECIMALS)
+    name = f"zigzag{turn_deg:g}_w{width_m * 1000:g}mm"
+    return Track(name, width_m, points, FIELD, _home(points, -0.3))
+
+
+#: Tracks no variant or setting was ever tuned on (docs/results.md's generalisation check):
+#: sharp corners of 45, 60 and 90 degrees turning both ways, tape 15 to 25 mm wide.
+UNTUNED: dict[str, Callable[[], Track]] = {
+    "zigzag45_w15mm": lambda: zigzag(45, 0.015),
+    "zigzag60_w25mm": lambda: zigzag(60, 0.025),
+    "zigzag90_w20mm": lambda: zigzag(90, 0.020),
+}
+
+
+def write_untuned_tracks(directory: Path) -> list[Path]:
+    """Write the never-tuned tracks' JSON into directory; returns the paths written."""
+    written = []
+    for name, build in UNTUNED.items():
+        path = directory / f"{name}.json"
+        path.write_text(track_json(build()), encoding="utf-8")
+        written.append(path)
+    return written
+
+
 # Keyed in the order of BUILTIN_TRACKS (a test holds the two together).
 BUILDERS: dict[str, Callable[[], Track]] = {"oval": oval, "corners": corners, "sbend": sbend}
 
@@ -107,5 +147,15 @@ def write_builtin_tracks(directory: Path) -> list[Path]:
 
 
 if __name__ == "__main__":
-    for written_path in write_builtin_tracks(Path(__file__).with_name("tracks")):
+    import sys
+
+    # `python -m sim.track_shapes` rewrites the built-in tracks; `... --untuned DIR`
+    # writes the never-tuned set into DIR (docs/results/tracks).
+    if sys.argv[1:2] == ["--untuned"] and len(sys.argv) == 3:
+        paths = write_untuned_tracks(Path(sys.argv[2]))
+    elif len(sys.argv) == 1:
+        paths = write_builtin_tracks(Path(__file__).with_name("tracks"))
+    else:
+        sys.exit("usage: python -m sim.track_shapes [--untuned DIR]")
+    for written_path in paths:
         print(written_path.name)

@@ -14,6 +14,7 @@ from typing import Any
 
 from protocol.features import BY_NAME
 from sim import BUILTIN_TRACKS
+from sim.track_shapes import UNTUNED
 
 from host.lab.experiment import DEFAULT_VARIANT, RunSpec
 from host.lab.presets import canonical, parse_variant
@@ -24,7 +25,8 @@ PAPER_TARGETS = ("P2", "P1 OR P2 OR P3 OR P4")
 #: Targets the project was never tuned on (the generalisation check).
 NEW_TARGETS = ("P3", "P2 OR P3", "P1 OR P2")
 #: Track files the project was never tuned on, shipped with the results.
-NEW_TRACKS = ("docs/results/tracks/hairpin.json", "docs/results/tracks/kidney.json")
+NEW_TRACKS = ("docs/results/tracks/hairpin.json", "docs/results/tracks/kidney.json",
+              *(f"docs/results/tracks/{name}.json" for name in UNTUNED))
 
 #: Training cut to this (simulated seconds) is the untrained control of a variant:
 #: every good rate is shown beside it, and it must be 0 (DESIGN section 5).
