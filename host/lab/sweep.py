@@ -2,8 +2,9 @@
 
 Each worker runs the firmware in its own process memory through
 ``firmware_model.boot`` on an in-memory port (every byte still framed), so a sweep
-is as fast as the lockstep loop allows.  ``map_runs`` is the only place that knows
-about processes: the same list of specs could be mapped by any other engine.  A run
+is as fast as the lockstep loop allows.  ``map_runs`` hands the specs to an engine of
+:mod:`host.lab.pool` (worker processes here, or a Dask cluster): a run depends on its
+spec alone, so every engine gives the same results, run for run.  A run
 writes a session log only when asked (``log_dir``): a sweep of a hundred seeds would
 otherwise leave a hundred megabytes behind.
 """
@@ -19,7 +20,7 @@ from typing import Any
 from protocol.limits import DEFAULT_BAUD
 
 from host.lab.experiment import RunSpec, run_experiment
-from host.lab.pool import map_ordered
+from host.lab.pool import Jobs, map_ordered
 from host.logs.writer import SessionLog
 
 
@@ -29,6 +30,7 @@ def run_log_path(log_dir: str | Path, spec: RunSpec) -> Path:
 
 
 def run_one(spec: RunSpec, log_dir: str | Path | None = None) -> dict[str, Any]:
+    """One run of ``spec`` in this process (a pure function of it); with ``log_dir`` its session log there."""
     if log_dir is None:
         return run_experiment(spec, where="inprocess")
     track = spec.load_track()
@@ -41,10 +43,12 @@ def run_one(spec: RunSpec, log_dir: str | Path | None = None) -> dict[str, Any]:
     return result
 
 
-def map_runs(specs: Sequence[RunSpec], jobs: int,
+def map_runs(specs: Sequence[RunSpec], jobs: Jobs,
              on_done: Callable[[dict[str, Any]], None] | None = None,
              log_dir: str | Path | None = None) -> list[dict[str, Any]]:
-    """Run every spec; results in the order of ``specs``; with ``log_dir`` a log per run there."""
+    """Run every spec on ``jobs`` (worker processes here, or an open engine); results in
+    the order of ``specs``; with ``log_dir`` a log per run there (written by the worker
+    that ran it: on a cluster, on that worker's machine)."""
     return map_ordered(functools.partial(run_one, log_dir=log_dir), specs, jobs, on_done)
 
 
