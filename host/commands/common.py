@@ -14,6 +14,7 @@ from sim import BUILTIN_TRACKS
 
 from host.doc_blocks import read_text
 from host.errors import FlashProblemError, UsageError
+from host.lab.engines import open_engine
 from host.lab.experiment import (
     DEFAULT_MAX_TRAIN_LAPS,
     DEFAULT_MAX_TRAIN_S,
@@ -22,6 +23,7 @@ from host.lab.experiment import (
     RUN_MODES,
     RunSpec,
 )
+from host.lab.pool import Engine
 from host.outputs import OutputPath, write_text_whole
 
 CONFLICTS = [c.name.lower() for c in ConflictPolicy]
@@ -59,6 +61,26 @@ def spec_from(args: argparse.Namespace, seed: int) -> RunSpec:
     return RunSpec(target=args.target, seed=seed, track=args.track, variant=args.variant, mode=args.mode,
                    conflict=args.conflict, max_train_s=args.max_train_s,
                    max_train_laps=args.max_train_laps or None)
+
+
+def add_engine_options(p: argparse.ArgumentParser, default_jobs: int) -> None:
+    """``--jobs J`` (worker processes here) or ``--dask ADDRESS`` (a Dask cluster), not both."""
+    p.add_argument("--jobs", type=int, default=None,
+                   help=f"worker processes on this machine (default {default_jobs}; not with --dask)")
+    p.add_argument("--dask", metavar="ADDRESS", default=None,
+                   help="run on a Dask cluster instead: tcp://HOST:PORT of a running `dask scheduler`, or "
+                        "local:N for N worker processes here (needs the cluster extra)")
+    p.set_defaults(default_jobs=default_jobs)
+
+
+def engine_from(args: argparse.Namespace) -> Engine:
+    """The open engine of ``--jobs``/``--dask`` (UsageError for both, a bad count or address)."""
+    if args.dask is not None and args.jobs is not None:
+        raise UsageError(f"--jobs {args.jobs} and --dask {args.dask}: give one of them "
+                         "(the cluster's workers run the runs; --dask local:N starts N here)")
+    jobs = args.default_jobs if args.jobs is None else args.jobs
+    require_at_least_one(jobs=jobs)
+    return open_engine(args.dask, jobs)
 
 
 def require_at_least_one(**counts: int) -> None:

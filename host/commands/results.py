@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from host.commands.bench import machine
+from host.commands.common import add_engine_options, engine_from
 from host.doc_blocks import read_block, read_text
 from host.lab.pages import regenerate
 from host.lab.studies import Plan, ablation_variants
@@ -26,7 +27,7 @@ def register(p: argparse.ArgumentParser) -> None:
                    help="comma-separated variants for the ablation table (default: each feature of the default "
                         f"preset alone from paper and dropped from it, {len(ablation_variants())} variants)")
     p.add_argument("--teacher-seeds", type=int, default=10, help="seeds per variant and track in teacher mode")
-    p.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    add_engine_options(p, default_jobs=2)
     p.add_argument("--no-run", action="store_true", help="write the page from the stored runs only")
     p.add_argument("--readme", metavar="FILE", action=OutputPath, kind=Out.EXISTING,
                    help="also rewrite the block '<!-- djsm:learning -->' of this Markdown file")
@@ -38,7 +39,8 @@ def main(args: argparse.Namespace) -> int:
     if args.readme:
         # A README without the block fails now, not after the sweeps.
         read_block(read_text(args.readme), "learning", args.readme)
-    path = regenerate(Path(args.out), plan, args.jobs, lambda t: print(t, file=sys.stderr, flush=True), machine(),
-                      run=not args.no_run, readme=Path(args.readme) if args.readme else None)
+    with engine_from(args) as engine:  # a bad address ends the command here, before any run
+        path = regenerate(Path(args.out), plan, engine, lambda t: print(t, file=sys.stderr, flush=True), machine(),
+                          run=not args.no_run, readme=Path(args.readme) if args.readme else None)
     print(f"wrote {path}")
     return 0
