@@ -105,18 +105,20 @@ def evaluation_block(track: Track, config: FirmwareConfig, starts: Sequence[dict
 
 
 def evaluate_controller(world: LineWorld, config: FirmwareConfig, controller: JudgedController,
-                        before_start: Callable[[], None] | None = None) -> dict[str, Any]:
-    """Every start on one world, one after the other (the sensor noise goes on from
-    start to start): the ``evaluation`` block.
+                        before_start: Callable[[], None] | None = None,
+                        seeds: Sequence[int | None] | None = None) -> dict[str, Any]:
+    """Every start on one world, one after the other: the ``evaluation`` block.
 
     ``config`` gives the move table (F, B, L, R) and the thresholds the teacher's
-    reference time is measured with; ``before_start`` is called before each start.
+    reference time is measured with; ``before_start`` is called before each start;
+    ``seeds`` reseed the sensor noise per start (None: it goes on from start to start).
     """
+    poses = evaluation_starts(world.track)
     starts = []
-    for pose in evaluation_starts(world.track):
+    for pose, seed in zip(poses, seeds or [None] * len(poses), strict=True):
         if before_start is not None:
             before_start()
-        starts.append(judge_one(world, config, controller, pose))
+        starts.append(judge_one(world, config, controller, pose, seed))
     return evaluation_block(world.track, config, starts)
 
 

@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import tempfile
 import time
 from collections.abc import Callable, Iterable
+from pathlib import Path
 from typing import Any
 
 from protocol import (
@@ -35,12 +37,13 @@ from sim import EdgeFollower, EvaluationError, LineWorld, Observation, SimError,
 from sim.evaluation import OFF_LINE_WIDTHS, V1, V2, evaluation_starts
 
 from host.errors import LinkError, UsageError
-from host.lab.evaluation import evaluate_controller, teacher_seconds, time_limit_s, verdicts
+from host.lab.evaluation import evaluate_controller, evaluation_block, teacher_seconds, time_limit_s, verdicts
 from host.lab.presets import DEFAULT, Variant, parse_variant, variant_of_bits
+from host.lab.starts import TickCallback, controller_of, run_starts, start_jobs, start_seed
 from host.runtime import flasher
 from host.runtime.firmware_process import STARTED_HERE, firmware_link
 from host.runtime.kb_tools import kb_json
-from host.runtime.link import Link
+from host.runtime.link import Link, LinkStats
 from host.runtime.session import KbSnapshot, Session
 
 #: Training stops after this much simulated time even when learning is not complete.
@@ -54,9 +57,6 @@ DEFAULT_VARIANT = DEFAULT
 RUN_MODES = ("rl", "teacher")
 #: A robot whose centre stays this close to one point is not going anywhere.
 STUCK_RADIUS_M = 0.02
-
-TickCallback = Callable[[str, Session, Observation, Drive], None]
-
 
 @dataclasses.dataclass(frozen=True)
 class RunSpec:
@@ -248,17 +248,29 @@ class _StuckUnderRule:
         self.longest_ms = max(self.longest_ms, obs.t_ms - self._t0)
 
 
-def evaluate(session: Session, config: FirmwareConfig, on_tick: TickCallback | None = None) -> dict[str, Any]:
-    """DESIGN section 5 in work mode: four starts on the line; good when all pass."""
+def evaluate_on_one_robot(session: Session, config: FirmwareConfig, seed: int,
+                          on_tick: TickCallback | None = None) -> dict[str, Any]:
+    """DESIGN section 5 on the one robot of a user's port: the starts one after the other,
+    each in work mode, its sensors seeded as on robots of their own."""
+    seeds = [start_seed(seed, i) for i in range(len(evaluation_starts(session.track)))]
+    return evaluate_controller(session.world, config, controller_of(session, on_tick),
+                               before_start=lambda: session.set_mode(Mode.WORK), seeds=seeds)
 
-    def controller(obs: Observation) -> tuple[int, int, bool]:
-        drive = session.tick(obs)
-        if on_tick:
-            on_tick("evaluation", session, obs, drive)
-        return drive.pwm_left, drive.pwm_right, drive.source == Source.HYPOTHESIS
 
-    return evaluate_controller(session.world, config, controller,
-                               before_start=lambda: session.set_mode(Mode.WORK))
+def evaluate(session: Session, where: str, flash: str | None, workdir: Path, config: FirmwareConfig, kb: KbSnapshot,
+             config_crc: int, seed: int, world_config: WorldConfig, on_tick: TickCallback | None = None,
+             attach: Callable[[Link], None] | None = None) -> tuple[dict[str, Any], LinkStats]:
+    """The ``evaluation`` block and the counters of the links it used: each start on a
+    robot booted from a copy of ``flash`` (:mod:`host.lab.starts`), or, on a user's
+    port (``flash`` None), on that one robot."""
+    seeds = [start_seed(seed, i) for i in range(len(evaluation_starts(session.track)))]
+    if flash is None:
+        evaluation, stats = evaluate_on_one_robot(session, config, seed, on_tick), LinkStats()
+    else:
+        jobs = start_jobs(where, Path(flash), workdir, session.track, world_config, config, kb, config_crc, seed)
+        starts, stats = run_starts(jobs, on_tick, attach)
+        evaluation = evaluation_block(session.track, config, starts)
+    return {**evaluation, "start_seeds": seeds}, stats
 
 
 #: ADC readings of a probe: far on either side of every threshold of the firmware and the teacher.
@@ -323,30 +335,35 @@ def run_experiment(spec: RunSpec, where: str = "subprocess", flash: str | None =
     config = spec.firmware_config()
     track = spec.load_track()
     wall0 = time.perf_counter()
-    with firmware_link(where, flash, attach, avr_stats) as link:
-        if before_upload is not None:
-            before_upload(link)
-        hello = flasher.upload(link, config)
-        link.command(KbClear())
-        world = LineWorld(track, world_config)
-        session = Session(link, world, track)
-        # A firmware that reboots mid-run gets this config checked and this base back.
-        session.config_crc = hello.config_crc
-        session.follow_kb(KbSnapshot())
-        wall_train = time.perf_counter()
-        training = train(session, spec, on_tick)
-        wall_eval = time.perf_counter()
-        evaluation = evaluate(session, config, on_tick)
-        match = teacher_match(session, session.world.t_ms, training.get("teacher_states", ())) \
-            if spec.mode == "teacher" else None
-        wall_end = time.perf_counter()
-        session.set_mode(Mode.IDLE)
-        kb = session.read_kb()
-        if flash and where in STARTED_HERE:
-            link.command(KbSave())  # the robot keeps what it learned in its flash file
-        status = session.status()
-        link.drain()
-        link_stats = link.stats.as_json()
+    with tempfile.TemporaryDirectory(prefix="djsm-") as tmp:
+        # Started here, the trained robot's flash is what each evaluation start boots from.
+        flash = flash or (str(Path(tmp) / "robot.flash") if where in STARTED_HERE else None)
+        with firmware_link(where, flash, attach, avr_stats) as link:
+            if before_upload is not None:
+                before_upload(link)
+            hello = flasher.upload(link, config)
+            link.command(KbClear())
+            world = LineWorld(track, world_config)
+            session = Session(link, world, track)
+            # A firmware that reboots mid-run gets this config checked and this base back.
+            session.config_crc = hello.config_crc
+            session.follow_kb(KbSnapshot())
+            wall_train = time.perf_counter()
+            training = train(session, spec, on_tick)
+            session.set_mode(Mode.IDLE)
+            kb = session.read_kb()
+            if where in STARTED_HERE:
+                link.command(KbSave())  # what was learned, in the flash the starts boot from
+            wall_eval = time.perf_counter()
+            evaluation, eval_link = evaluate(session, where, flash if where in STARTED_HERE else None, Path(tmp),
+                                             config, kb, hello.config_crc, spec.seed, world_config, on_tick, attach)
+            match = teacher_match(session, session.world.t_ms, training.get("teacher_states", ())) \
+                if spec.mode == "teacher" else None
+            wall_end = time.perf_counter()
+            session.set_mode(Mode.IDLE)
+            status = session.status()
+            link.drain()
+            link_stats = LinkStats.total((link.stats, eval_link)).as_json()
     c = session.counters
     training.update({
         "examples_pos": len(kb.examples_pos),
@@ -395,26 +412,28 @@ def evaluate_only(where: str = "subprocess", flash: str | None = None, track_nam
     except SimError as exc:
         raise UsageError(str(exc)) from exc
     wall0 = time.perf_counter()
-    with firmware_link(where, flash, attach) as link:
-        hello = link.ask(HelloReq(), Hello)
-        image = flasher.read_image(link, IMAGE_SIZE)
-        try:
-            config = FirmwareConfig.from_image(image)
-        except ConfigImageError as exc:
-            raise LinkError(f"the robot's config does not parse: {exc}") from exc
-        check_teacher_laps(track, config, track_name)
-        if check is not None:
-            check(link)
-        world = LineWorld(track, world_config)
-        world.reset(seed=seed)
-        session = Session(link, world, track)
-        session.config_crc = hello.config_crc
-        evaluation = evaluate(session, config, on_tick)
-        session.set_mode(Mode.IDLE)
-        kb = session.read_kb()
-        status = session.status()
-        link.drain()
-        link_stats = link.stats.as_json()
+    with tempfile.TemporaryDirectory(prefix="djsm-") as tmp:
+        flash = flash or (str(Path(tmp) / "robot.flash") if where in STARTED_HERE else None)
+        with firmware_link(where, flash, attach) as link:
+            hello = link.ask(HelloReq(), Hello)
+            image = flasher.read_image(link, IMAGE_SIZE)
+            try:
+                config = FirmwareConfig.from_image(image)
+            except ConfigImageError as exc:
+                raise LinkError(f"the robot's config does not parse: {exc}") from exc
+            check_teacher_laps(track, config, track_name)
+            if check is not None:
+                check(link)
+            world = LineWorld(track, world_config)
+            session = Session(link, world, track)
+            session.config_crc = hello.config_crc
+            kb = session.read_kb()
+            evaluation, eval_link = evaluate(session, where, flash if where in STARTED_HERE else None, Path(tmp),
+                                             config, kb, hello.config_crc, seed, world_config, on_tick, attach)
+            session.set_mode(Mode.IDLE)
+            status = session.status()
+            link.drain()
+            link_stats = LinkStats.total((link.stats, eval_link)).as_json()
     wall_end = time.perf_counter()
     return {
         **verdicts(evaluation),

@@ -308,6 +308,8 @@ def _baseline_section(plan: Plan, jobs: int, log: Log, fig_dir: Path, run: bool 
     if cache.exists():
         for line in cache.read_text().splitlines():
             row = json.loads(line)
+            if row["method"] == "djsm" and "start_seeds" not in row["evaluation"]:
+                continue  # judged before the starts had robots of their own: to be made again
             done[_baseline_key(row["method"], row["target"], row["track"], row["seed"], row["budget_s"],
                                row.get("variant", ""))] = row
     for target in PAPER_TARGETS:

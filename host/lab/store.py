@@ -34,6 +34,13 @@ def _canonical_result(result: dict[str, Any]) -> dict[str, Any]:
     return result
 
 
+def is_current(result: dict[str, Any]) -> bool:
+    """Whether a stored run was judged as runs are judged now: under DESIGN section 5 as
+    it stands (``result_v1`` beside it), each start on a robot of its own
+    (``evaluation.start_seeds``)."""
+    return "result_v1" in result and "start_seeds" in result.get("evaluation", {})
+
+
 class RunStore:
     """runs.jsonl: one line per run, ``{"spec": ..., "result": ...}``."""
 
@@ -44,8 +51,8 @@ class RunStore:
             for line in path.read_text().splitlines():
                 if line.strip():
                     row = json.loads(line)
-                    if "result_v1" not in row["result"]:
-                        continue  # judged before DESIGN section 5 changed: to be made again
+                    if not is_current(row["result"]):
+                        continue  # to be made again
                     self.runs[spec_key(RunSpec(**row["spec"]))] = _canonical_result(row["result"])
 
     def missing(self, specs: Iterable[RunSpec]) -> list[RunSpec]:

@@ -106,9 +106,23 @@ class LogData:
                 merged.update({k: v for k, v in r.items() if k not in ("rec", "t")})
         return merged
 
-    def frames(self, direction: str | None = None, type: str | None = None) -> list[Record]:
-        return [r for r in self.records if r["rec"] == "frame" and (direction is None or r["dir"] == direction)
-                and (type is None or r["type"] == type)]
+    def frames(self, direction: str | None = None, type: str | None = None,
+               robot: int | None = None) -> list[Record]:
+        """The frame records, of one direction, message type and robot if given (a frame
+        is the robot's of the last ``robot`` event before it; 0 before any)."""
+        out, now = [], 0
+        for r in self.records:
+            if r["rec"] == "event" and r["event"] == "robot":
+                now = r["robot"]
+            elif (r["rec"] == "frame" and (direction is None or r["dir"] == direction)
+                  and (type is None or r["type"] == type) and (robot is None or robot == now)):
+                out.append(r)
+        return out
+
+    @property
+    def robots(self) -> int:
+        """How many robots (links) the session used: the training's, then one per start."""
+        return 1 + max((r["robot"] for r in self.events("robot")), default=0)
 
     def events(self, name: str | None = None) -> list[Record]:
         return [r for r in self.records if r["rec"] == "event" and (name is None or r["event"] == name)]

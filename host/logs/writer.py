@@ -47,7 +47,7 @@ from sim import Observation
 from host.errors import LogError, UsageError
 from host.logs.reader import LOG_FORMAT, LOG_VERSION, Record
 from host.outputs import Out, OutputPath, check_output
-from host.runtime.link import Link
+from host.runtime.link import Link, LinkStats
 from host.runtime.session import Session
 
 #: A crash loses at most the records of this much wall time.
@@ -282,7 +282,9 @@ class SessionLog:
         self.pose_every = max(1, pose_every)
         self.announce = announce
         self.subscribers: list[Subscriber] = []
-        self.link: Link | None = None
+        self.link: Link | None = None  # the link attached last
+        self.links: list[Link] = []
+        self._robot = 0  # whose frames the last frame record was
         self._writer = _NoFile() if path is None else JsonlWriter(Path(path), hold, unique)
         self._t0 = time.perf_counter()
         self._config_crc: int | None = None
@@ -329,8 +331,10 @@ class SessionLog:
                 subscriber(link)
 
     def _link_record(self, now: float) -> Record:
-        assert self.link is not None
-        return {"rec": "event", "t": round(now - self._t0, 6), "event": "link", **self.link.stats.as_json()}
+        # A run whose evaluation starts had robots of their own used several links: the
+        # counters are of all of them, as the run's JSON has them.
+        stats = LinkStats.total(link.stats for link in self.links)
+        return {"rec": "event", "t": round(now - self._t0, 6), "event": "link", **stats.as_json()}
 
     def event(self, kind: str, **fields: Any) -> None:
         """One event record: ``{"rec": "event", "event": kind, ...fields}``."""
@@ -356,14 +360,22 @@ class SessionLog:
     # --- the link -------------------------------------------------------------------------
 
     def attach(self, link: Link) -> None:
-        """Record every frame of ``link`` from now on (call before its first frame)."""
+        """Record every frame of ``link`` from now on (call before its first frame); a run
+        attaches each robot it uses, one for training and one per evaluation start."""
         self._writer.open()  # the robot is reached: from here on the session is worth a file
+        robot = len(self.links)
         self.link = link
-        link.taps.append(self._tap)
+        self.links.append(link)
+        link.taps.append(lambda direction, frame, msg: self._tap(direction, frame, msg, robot))
 
-    def _tap(self, direction: str, frame: Frame, msg: Message | None) -> None:
+    def _tap(self, direction: str, frame: Frame, msg: Message | None, robot: int = 0) -> None:
         if not self.subscribers and isinstance(self._writer, _NoFile):
             return  # --no-log and no dashboard: nobody would see the record
+        if robot != self._robot:
+            # Another robot's frames follow (an evaluation start's, or the training's
+            # again), each robot numbering its own.
+            self._robot = robot
+            self.event("robot", robot=robot)
         now = time.perf_counter()
         t = round(now - self._t0, 6)
         if msg is None:
@@ -437,6 +449,7 @@ class SessionLog:
             # A new phase, or a new evaluation start (the world's clock was reset).
             self._start = 0 if phase != self._phase else self._start + 1
             self._phase = phase
+            self._homes = session.counters.homes  # a start may have a session of its own
             self.event("phase", phase=phase, start=self._start)
             self._pose_next = True
         self._last_robot_ms = robot_ms

@@ -27,7 +27,7 @@ from typing import TypeVar
 
 import dataclasses
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 
 from protocol import Ack, Frame, FrameDecoder, Message, MessageError, MsgType, Nack, NackCode, encode_frame, \
     encode_payload
@@ -70,6 +70,15 @@ class LinkStats:
 
     def as_json(self) -> dict[str, int]:
         return dataclasses.asdict(self)
+
+    @classmethod
+    def total(cls, stats: Iterable[LinkStats]) -> LinkStats:
+        """The counters of several links added up (a run whose starts had robots of their own)."""
+        out = cls()
+        for one in stats:
+            for field in dataclasses.fields(cls):
+                setattr(out, field.name, getattr(out, field.name) + getattr(one, field.name))
+        return out
 
 
 class Link:

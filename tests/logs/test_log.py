@@ -17,7 +17,7 @@ from host.lab.experiment import RunSpec, run_experiment
 from host.logs import writer as logmod
 from host.logs.reader import iter_records, read_log
 from host.logs.writer import FLUSH_S, JsonlWriter, SessionLog, add_log_options, default_log_path, open_session_log
-from host.runtime.link import Link
+from host.runtime.link import Link, LinkStats
 from host.runtime.session import Session, SessionCounters
 from host.runtime.transports.memory import memory_pair
 from protocol import Drive, MsgType, Ping, encode_frame, encode_message
@@ -29,8 +29,22 @@ from paths import RING
 class LoggedRun:
     log: Path
     result: dict[str, Any]
-    counters: SessionCounters
-    link: Link
+    counters: SessionCounters  # of all the run's sessions (its robots) together
+    stats: LinkStats  # of all the run's links together
+
+
+def total_counters(sessions: list[Session]) -> SessionCounters:
+    """The counters of several sessions added up, the rules merged."""
+    out = SessionCounters()
+    for session in sessions:
+        for field in dataclasses.fields(SessionCounters):
+            mine, theirs = getattr(out, field.name), getattr(session.counters, field.name)
+            if isinstance(mine, dict):
+                for key, n in theirs.items():
+                    mine[key] = mine.get(key, 0) + n
+            else:
+                setattr(out, field.name, mine + theirs)
+    return out
 
 
 def logged_run(tmp_path: Path, seed: int = 3, max_train_s: float = 25.0, mode: str = "rl",
@@ -41,23 +55,25 @@ def logged_run(tmp_path: Path, seed: int = 3, max_train_s: float = 25.0, mode: s
     tests want to see in the log."""
     path = tmp_path / f"run-{seed}.jsonl"
     spec = RunSpec(seed=seed, track=RING, max_train_s=max_train_s, mode=mode, variant=variant)
-    seen: dict[str, Any] = {}
+    links: list[Link] = []
+    sessions: dict[int, Session] = {}
     with SessionLog(path, "run") as log:
         for subscriber in subscribers:
             log.subscribe(subscriber)
         log.meta(spec=dataclasses.asdict(spec), track=spec.load_track().to_dict())
 
         def attach(link: Link) -> None:
-            seen["link"] = link
+            links.append(link)
             log.attach(link)
 
         def on_tick(phase: str, session: Session, obs: Observation, drive: Drive) -> None:
-            seen["session"] = session
+            sessions.setdefault(id(session), session)
             log.on_tick(phase, session, obs, drive)
 
         result = run_experiment(spec, where="inprocess", on_tick=on_tick, attach=attach)
         log.event("result", result=result)
-    return LoggedRun(path, result, seen["session"].counters, seen["link"])
+    assert len(links) == len(sessions) == 5, "one robot to train, one per evaluation start"
+    return LoggedRun(path, result, total_counters(list(sessions.values())), LinkStats.total(x.stats for x in links))
 
 
 @pytest.fixture(scope="module")
@@ -67,7 +83,7 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> LoggedRun:
 
 def test_the_log_holds_exactly_the_frames_the_link_counts(run: LoggedRun) -> None:
     data = read_log(run.log)
-    stats = run.link.stats
+    stats = run.stats
     tx, rx = data.frames("tx"), data.frames("rx")
     good_rx = [r for r in rx if not r.get("bad")]
     # The counting rule: frames_tx = every tx record; frames_rx = rx records that
@@ -84,9 +100,11 @@ def test_the_log_holds_exactly_the_frames_the_link_counts(run: LoggedRun) -> Non
 
 def test_each_direction_numbers_its_frames_and_decodes_the_fields(run: LoggedRun) -> None:
     data = read_log(run.log)
-    for direction in ("tx", "rx"):
-        seqs = [r["seq"] for r in data.frames(direction)]
-        assert all((b - a) % 256 == 1 for a, b in zip(seqs, seqs[1:])), direction
+    assert data.robots == 5
+    for robot in range(data.robots):
+        for direction in ("tx", "rx"):
+            seqs = [r["seq"] for r in data.frames(direction, robot=robot)]
+            assert seqs and all((b - a) % 256 == 1 for a, b in zip(seqs, seqs[1:])), (robot, direction)
     sensors = data.frames("tx", "SENSORS")
     drives = data.frames("rx", "DRIVE")
     assert len(sensors) == len(drives) == run.counters.ticks
@@ -108,7 +126,8 @@ def test_events_match_what_the_session_counted(run: LoggedRun) -> None:
     assert names["home"] == c.homes
     assert all(1 <= r["rule"] <= 5 and len(r["word"]) == 13 for r in examples)
     assert Counter(r["rule"] for r in examples + data.events("duplicate")) == Counter(c.rules)
-    assert [r["mode"] for r in data.events("mode")][:2] == ["learn_rl", "work"]
+    modes = [r["mode"] for r in data.events("mode")]
+    assert modes[0] == "learn_rl" and modes.count("work") == 4  # training, then each start's robot
     assert [(r["phase"], r["start"]) for r in data.events("phase")] == [
         ("training", 0), ("evaluation", 0), ("evaluation", 1), ("evaluation", 2), ("evaluation", 3)]
 

@@ -27,7 +27,7 @@ def live(tmp_path_factory: pytest.TempPathFactory) -> tuple[LoggedRun, Dashboard
 def test_replay_ends_with_the_counters_of_the_run(live: tuple[LoggedRun, Dashboard, str]) -> None:
     run, _, _ = live
     state = replay(run.log, Dashboard(stream=io.StringIO()), speed=0)
-    c, stats = run.counters, run.link.stats
+    c, stats = run.counters, run.stats
     assert (state.examples_pos, state.examples_neg, state.duplicates) == (c.examples_pos, c.examples_neg,
                                                                          c.duplicates)
     assert (state.hypotheses_pos, state.hypotheses_neg, state.homes) == (c.hypotheses_pos, c.hypotheses_neg,
@@ -84,7 +84,7 @@ def test_djsm_replay_prints_the_progress_and_the_link(live: tuple[LoggedRun, Das
     assert cli.main(["replay", str(run.log), "--speed", "0"]) == 0
     out = capsys.readouterr().out
     assert out.startswith(live_lines)
-    stats = run.link.stats
+    stats = run.stats
     assert f"link: {stats.frames_tx} tx / {stats.frames_rx} rx frames, 0 bad; result {run.result['result']}" in out
 
 
