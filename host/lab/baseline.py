@@ -18,7 +18,7 @@ from typing import Any
 from host.errors import UsageError
 from host.lab.experiment import DEFAULT_VARIANT, RunSpec, run_experiment
 from host.lab.gym_env import LineFollowEnv
-from host.lab.pool import map_ordered
+from host.lab.pool import Jobs, map_ordered
 from host.lab.qlearning import QParams, evaluate, train
 
 DJSM = "djsm"
@@ -100,7 +100,7 @@ def _run_qlearning(task: BaselineTask) -> dict[str, Any]:
     return row
 
 
-def map_tasks(tasks: Sequence[BaselineTask], jobs: int,
+def map_tasks(tasks: Sequence[BaselineTask], jobs: Jobs,
               on_done: Callable[[dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:
     """Run every task; results in the order of ``tasks``."""
     return map_ordered(run_task, tasks, jobs, on_done, cost=_cost)
@@ -223,7 +223,7 @@ def parse_budgets(text: str) -> tuple[float, ...]:
 
 
 def tuning_grid(target: str, track: str, seeds: Iterable[int], budgets: Iterable[float],
-                grid: dict[str, Sequence[float]], jobs: int) -> list[dict[str, Any]]:
+                grid: dict[str, Sequence[float]], jobs: Jobs) -> list[dict[str, Any]]:
     """Q-learning's good count for every combination of the grid's hyperparameters.
 
     How the defaults of :class:`QParams` were chosen (docs/baseline.md); run it on a

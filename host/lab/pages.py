@@ -16,6 +16,7 @@ from typing import Any
 from host.doc_blocks import update_file
 from host.lab.experiment import RunSpec
 from host.lab.presets import canonical
+from host.lab.pool import Jobs
 from host.lab.store import RunStore
 from host.lab.studies import CONTROL_TRAIN_S, PAPER_TARGETS, Log, Plan, run_study
 from host.ui.tables import format_run_kb, summary_line
@@ -271,7 +272,7 @@ def readme_example(runs: dict[str, list[dict[str, Any]]]) -> str | None:
                       "the wall time it adds is left out):", "", "```", table, summary_line(run), "```"])
 
 
-def regenerate(out: Path, plan: Plan, jobs: int, log: Log, machine: dict[str, Any], run: bool = True,
+def regenerate(out: Path, plan: Plan, jobs: Jobs, log: Log, machine: dict[str, Any], run: bool = True,
                readme: Path | None = None) -> Path:
     """Run what the store lacks (unless ``run`` is off), then write ``out/results.md``
     and its figures from the stored runs, and the learning block of ``readme``."""
@@ -298,7 +299,7 @@ def _baseline_key(method: str, target: str, track: str, seed: int, budget_s: flo
     return (method, target, track, seed, float(budget_s), canonical(variant) if method == "djsm" else "")
 
 
-def _baseline_section(plan: Plan, jobs: int, log: Log, fig_dir: Path, run: bool = True) -> str:
+def _baseline_section(plan: Plan, jobs: Jobs, log: Log, fig_dir: Path, run: bool = True) -> str:
     from host.lab import baseline
 
     rows = []

@@ -17,6 +17,7 @@ from sim import BUILTIN_TRACKS
 from sim.track_shapes import UNTUNED
 
 from host.lab.experiment import DEFAULT_VARIANT, RunSpec
+from host.lab.pool import Jobs
 from host.lab.presets import canonical, parse_variant
 from host.lab.store import RunStore
 from host.lab.sweep import map_runs
@@ -103,7 +104,7 @@ def _identity(variant: str, target: str, seed: int, mode: str, track_name: str,
     return (canonical(variant), target, seed, mode, track_name, untrained)
 
 
-def run_study(study: Study, store: RunStore, jobs: int, log: Log, run: bool = True) -> list[dict[str, Any]]:
+def run_study(study: Study, store: RunStore, jobs: Jobs, log: Log, run: bool = True) -> list[dict[str, Any]]:
     """The runs of ``study``, making those the store does not hold yet (unless ``run`` is off)."""
     specs = study.specs()
     todo = store.missing(specs)
