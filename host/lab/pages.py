@@ -18,6 +18,7 @@ from host.lab.experiment import RunSpec
 from host.lab.presets import canonical
 from host.lab.pool import Jobs
 from host.lab.store import RunStore
+from host.outputs import write_text_whole
 from host.lab.studies import CONTROL_TRAIN_S, PAPER_TARGETS, Log, Plan, run_study
 from host.ui.tables import format_run_kb, summary_line
 
@@ -281,6 +282,8 @@ def regenerate(out: Path, plan: Plan, jobs: Jobs, log: Log, machine: dict[str, A
     fig_dir.mkdir(exist_ok=True)
     store = RunStore(fig_dir / "runs.jsonl")
     runs = {name: run_study(study, store, jobs, log, run) for name, study in plan.studies().items()}
+    if run:
+        store.compact()  # what a changed judgement left behind goes; `--no-run` writes no run
     baseline_text = _baseline_section(plan, jobs, log, fig_dir, run)
     page = _page(plan, runs, fig_dir, baseline_text, machine)
     path = out / "results.md"
@@ -299,6 +302,11 @@ def _baseline_key(method: str, target: str, track: str, seed: int, budget_s: flo
     return (method, target, track, seed, float(budget_s), canonical(variant) if method == "djsm" else "")
 
 
+def _baseline_current(row: dict[str, Any]) -> bool:
+    """A cached DJSM row judged as runs are now: each start on a robot of its own."""
+    return row["method"] != "djsm" or "start_seeds" in row["evaluation"]
+
+
 def _baseline_section(plan: Plan, jobs: Jobs, log: Log, fig_dir: Path, run: bool = True) -> str:
     from host.lab import baseline
 
@@ -307,10 +315,12 @@ def _baseline_section(plan: Plan, jobs: Jobs, log: Log, fig_dir: Path, run: bool
     cache = fig_dir / "baseline.jsonl"
     done = {}
     if cache.exists():
-        for line in cache.read_text().splitlines():
+        lines = cache.read_text().splitlines()
+        kept = [line for line in lines if _baseline_current(json.loads(line))]
+        if run and len(kept) < len(lines):
+            write_text_whole(cache, "".join(line + "\n" for line in kept))  # to be made again
+        for line in kept:
             row = json.loads(line)
-            if row["method"] == "djsm" and "start_seeds" not in row["evaluation"]:
-                continue  # judged before the starts had robots of their own: to be made again
             done[_baseline_key(row["method"], row["target"], row["track"], row["seed"], row["budget_s"],
                                row.get("variant", ""))] = row
     for target in PAPER_TARGETS:

@@ -16,6 +16,7 @@ from typing import Any
 
 from host.lab.experiment import RunSpec
 from host.lab.presets import parse_variant
+from host.outputs import write_text_whole
 
 
 def spec_key(spec: RunSpec) -> str:
@@ -47,21 +48,36 @@ class RunStore:
     def __init__(self, path: Path) -> None:
         self.path = path
         self.runs: dict[str, dict[str, Any]] = {}
+        self._lines: dict[str, str] = {}  # each current run's line, as stored
+        self.stale = 0  # lines of runs judged otherwise than runs are now, or stored again
         if path.exists():
             for line in path.read_text().splitlines():
                 if line.strip():
                     row = json.loads(line)
                     if not is_current(row["result"]):
+                        self.stale += 1
                         continue  # to be made again
-                    self.runs[spec_key(RunSpec(**row["spec"]))] = _canonical_result(row["result"])
+                    key = spec_key(RunSpec(**row["spec"]))
+                    self.stale += key in self._lines  # stored again later: the later line counts
+                    self.runs[key] = _canonical_result(row["result"])
+                    self._lines[key] = line
 
     def missing(self, specs: Iterable[RunSpec]) -> list[RunSpec]:
         return [s for s in specs if spec_key(s) not in self.runs]
 
     def add(self, spec: RunSpec, result: dict[str, Any]) -> None:
+        line = json.dumps({"spec": dataclasses.asdict(spec), "result": result})
         self.runs[spec_key(spec)] = result
+        self._lines[spec_key(spec)] = line
         with self.path.open("a") as f:
-            f.write(json.dumps({"spec": dataclasses.asdict(spec), "result": result}) + "\n")
+            f.write(line + "\n")
+
+    def compact(self) -> None:
+        """Drop the stale lines (and a run stored twice, but its last line): the file
+        then holds each current run once, as it was stored."""
+        if self.stale:
+            write_text_whole(self.path, "".join(line + "\n" for line in self._lines.values()))
+            self.stale = 0
 
     def get(self, specs: Iterable[RunSpec]) -> list[dict[str, Any]]:
         return [self.runs[spec_key(s)] for s in specs if spec_key(s) in self.runs]

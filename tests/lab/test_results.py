@@ -64,3 +64,18 @@ def test_the_baseline_cache_tells_djsm_variants_apart(tmp_path: Path) -> None:
     assert not logged, "a variant measured before is not run again"
     rows = [json.loads(line) for line in (tmp_path / "baseline.jsonl").read_text().splitlines()]
     assert sorted(r.get("variant", "-") for r in rows if r["method"] == "djsm") == ["forward"] * 2 + ["paper"] * 2, "stored as spelled; keyed by features"
+
+
+def test_the_store_drops_runs_judged_otherwise_and_keeps_the_rest_as_stored(tmp_path: Path) -> None:
+    path = tmp_path / "runs.jsonl"
+    current = {"spec": {"seed": 1}, "result": {"variant": "paper", "result_v1": "bad",
+                                               "evaluation": {"start_seeds": [1001, 1002, 1003, 1004]}}}
+    old = {"spec": {"seed": 2}, "result": {"variant": "paper", "result_v1": "bad", "evaluation": {}}}
+    again = {"spec": {"seed": 1}, "result": {**current["result"], "variant": "paper+ban"}}
+    lines = [json.dumps(current), json.dumps(old), json.dumps(again)]
+    path.write_text("".join(line + "\n" for line in lines))
+    store = RunStore(path)
+    assert store.stale == 2 and len(store.runs) == 1
+    store.compact()
+    assert path.read_text() == lines[2] + "\n"  # the later line of seed 1, byte for byte
+    assert RunStore(path).stale == 0
