@@ -10,6 +10,7 @@ flash file of the model's format).  :func:`command` is the command line that
 
 from __future__ import annotations
 
+import fcntl
 import os
 import shutil
 import subprocess
@@ -45,7 +46,12 @@ def toolchain_missing() -> str | None:
 
 def build(quiet: bool = True) -> None:
     """``make firmware`` in the checkout (FirmwareProcessError with its output when it fails)."""
-    proc = subprocess.run(["make", "-s", "-C", str(REPO), "firmware"], capture_output=True, text=True)
+    lock = REPO / "build" / ".make-firmware.lock"
+    lock.parent.mkdir(exist_ok=True)
+    # One make at a time: test workers side by side would otherwise write the same files.
+    with open(lock, "w") as held:
+        fcntl.flock(held, fcntl.LOCK_EX)
+        proc = subprocess.run(["make", "-s", "-C", str(REPO), "firmware"], capture_output=True, text=True)
     if proc.returncode != 0:
         raise FirmwareProcessError(f"make firmware failed:\n{proc.stdout}{proc.stderr}".rstrip())
     if not quiet:
