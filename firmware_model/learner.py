@@ -122,6 +122,8 @@ class Learner:
         self.crossing = features.crossing
         self.crossing_hold = features.crossing_hold
         self.exact = features.exact
+        self.steady = features.steady
+        self.brief = features.brief
         #: Where each memory pair sits in the state (0: the variant has no such pair).
         self.side_pair = features.memory.index("side") + 1 if "side" in features.memory else 0
         self.sighted_pair = features.memory.index("sighted") + 1 if "sighted" in features.memory else 0
@@ -205,8 +207,8 @@ class Learner:
             random_hold = self.hold_source == Source.RANDOM
             judged = learning and (random_hold or self.closed)
             if s != self.hold_s and self._on_the_way(s, random_hold):
-                if t_ms - self.hold_t0 < self.timeout_ms:
-                    return self._drive(t_ms, self.hold_action, Source.RANDOM)
+                if t_ms - self.hold_t0 < self._brief():
+                    return self._drive(t_ms, self.hold_action, self.hold_source)
                 # The timeout ran out on the way to the target: rule 5 (work mode: draw again).
                 if judged:
                     return self._rule5(t_ms)
@@ -271,8 +273,21 @@ class Learner:
 
     def _on_the_way(self, s: int, random_hold: bool) -> bool:
         """Variant ``patient``: a draw that left one off-target state for another is
-        still on its way to the target and is not judged yet."""
-        return self.patient and random_hold and not self.target(s) and not self.target(self.hold_s)
+        still on its way to the target and is not judged yet (variant ``steady``: a
+        rule's move too)."""
+        return (self.patient and (random_hold or self._steady()) and not self.target(s)
+                and not self.target(self.hold_s))
+
+    def _steady(self) -> bool:
+        """Variant ``steady``: a rule's move off the target is on its way as a draw is, so
+        the same move from the same state gets the same verdict whoever chose it."""
+        return self.steady
+
+    def _brief(self) -> int:
+        """How long a patient hold may be on its way to the target (ms): the timeout, or
+        half of it with variant ``brief`` (a pivot the wrong way that circles round to
+        the line takes longer: it is no way back to it)."""
+        return self.timeout_ms // 2 if self.brief else self.timeout_ms
 
     def _note_side(self, s: int) -> None:
         """Variant ``recover``: remember on which side of the robot the line is."""

@@ -78,6 +78,15 @@ class Features:
     #: The (+)example of exactly S acts before the hypotheses: the most specific thing
     #: known of the state (a teacher's single example is no JSM hypothesis).
     exact: bool = False
+    #: With ``patient``: a rule's move in a state off the target is held through
+    #: off-target states and judged when T holds or at the timeout, as a draw is; without
+    #: it the rule's move is judged at the first change, so the same move from the same
+    #: state is a (+)example as a draw and a (-)example as a rule.
+    steady: bool = False
+    #: With ``patient``: the way through off-target states to the target lasts half the
+    #: timeout at most; longer, it is rule 5.  A pivot the wrong way that circles round
+    #: to the line (about 1.6 s) is then no way back to it.
+    brief: bool = False
 
 
 FORWARD_MOVES = (Action.F, Action.L, Action.R)
@@ -112,4 +121,6 @@ def features_of(bits: int) -> Features:
         crossing_hold=_on(bits, "hold"),
         memory=memory_pairs(bits),
         exact=_on(bits, "exact"),
+        steady=_on(bits, "steady"),
+        brief=_on(bits, "brief"),
     )

@@ -184,3 +184,7 @@ register("memory_v1", ("forward", "closed", "strict", "ban", "goal", "analogy", 
                        "sighted", "patient"),
          "no reflex, no script: the lost state learned with the memory pair HH (B allowed there), "
          "the exact example first, patient draws")
+register("memory_v2", ("forward", "closed", "strict", "ban", "goal", "analogy", "cases", "untried", "exact", "retreat",
+                       "sighted", "patient", "steady", "brief"),
+         "memory_v1 with a rule's move judged as patiently as a draw, and a way back to the line "
+         "that takes over half the timeout judged no way")

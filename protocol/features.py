@@ -64,6 +64,10 @@ FEATURES: tuple[FeatureBit, ...] = (
                               "(01) or not yet (10); what to do with it is learned"),
     FeatureBit(20, "exact", "a (+)example of exactly this state, not contradicted by a (-)example, acts "
                             "before any hypothesis"),
+    FeatureBit(21, "steady", "a rule's move off the target is held and judged as patiently as a draw",
+               ("patient",)),
+    FeatureBit(22, "brief", "a patient hold that has not reached the target in half the timeout is rule 5",
+               ("patient",)),
 )
 
 #: The memory pairs a variant's state carries, in word order (pair 1 first).

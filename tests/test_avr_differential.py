@@ -32,7 +32,7 @@ from sim.evaluation import evaluation_starts
 RING = str(Path(__file__).parent / "data" / "ring.json")
 TRACKS = (RING, "oval")
 SEEDS = (1, 2, 3)
-PRESETS = ("paper", "default")
+PRESETS = ("paper", "default", "memory_v2")
 TRAIN_TICKS = 900
 WORK_TICKS = 250
 #: Where HELLO and TELEMETRY carry ram_used (payload offsets): the real build's figure.
@@ -112,6 +112,9 @@ OTHERS = [
     ("reflex_v2+side+sighted+exact", ConflictPolicy.SPECIFIC, "P2"),
     ("paper+side+exact", ConflictPolicy.VOTE, "P2"),
     ("jsm_v1+sighted+wide+side", ConflictPolicy.FIRST, "P1 OR P2"),
+    # A rule's move judged patiently, the way back to the target cut to half the timeout.
+    ("jsm_v1+patient+steady", ConflictPolicy.VOTE, "P2"),
+    ("paper+forward+retreat+patient+brief+closed", ConflictPolicy.SPECIFIC, "P2 AND NOT P3"),
 ]
 
 

@@ -169,6 +169,44 @@ def test_patient_sends_home_when_the_timeout_runs_out_on_the_way() -> None:
     assert [(e.rule, e.sign) for e in _examples(out)] == [(5, Sign.NEG)]
 
 
+def test_steady_judges_a_rules_move_off_the_target_as_patiently_as_a_draw() -> None:
+    base = ('forward', 'closed', 'ban', 'goal', 'patient')
+    lost = sensor_vector((False,) * 4)
+    for variant, rules in ((on(*base), [1]), (on(*base, 'steady'), [2])):
+        learner, out = make(variant)
+        learner.kb.hypotheses(Sign.POS).append(make_word(lost, Action.L))  # "nothing seen: L"
+        first = learner.on_sensors(0, adc(0, 0, 0, 0))
+        second = learner.on_sensors(10, adc(1, 0, 0, 0))  # sensor 1 sees: T = P2 still false
+        learner.on_sensors(20, adc(1, 1, 0, 0))  # sensor 2 sees: T holds
+        assert first.source == Source.HYPOTHESIS and first.action == Action.L
+        assert [e.rule for e in _examples(out)][:1] == rules, variant
+        if rules == [2]:
+            # The rule's move is held on the way, and it is still the rule that drives.
+            assert (second.action, second.source) == (Action.L, Source.HYPOTHESIS)
+            assert _examples(out)[0].word == make_word(lost, Action.L) and _examples(out)[0].sign == Sign.POS
+
+
+def test_brief_ends_a_patient_hold_at_half_the_timeout() -> None:
+    base = ('forward', 'closed', 'ban', 'goal', 'patient')
+    for variant, home_at in ((on(*base), 400), (on(*base, 'brief'), 200)):
+        learner, out = make(variant, timeout_ms=400)
+        learner.on_sensors(0, adc(0, 0, 0, 0))  # lost: a draw
+        homed = None
+        for t in range(10, 500, 10):
+            d = learner.on_sensors(t, adc(1 - t // 10 % 2, 0, 0, 0))  # on the way, off the target
+            if d.source == Source.WAITING_HOME:
+                homed = t
+                break
+        assert homed == home_at, variant
+        assert [(e.rule, e.sign) for e in _examples(out)] == [(5, Sign.NEG)]
+    # A way that reaches the target within half the timeout is good under brief too.
+    learner, out = make(on(*base, 'brief'), timeout_ms=400)
+    learner.on_sensors(0, adc(0, 0, 0, 0))
+    learner.on_sensors(100, adc(1, 0, 0, 0))
+    learner.on_sensors(190, adc(1, 1, 0, 0))
+    assert [(e.rule, e.sign) for e in _examples(out)] == [(2, Sign.POS)]
+
+
 def test_approach_drives_forward_from_home_to_the_line_learning_nothing() -> None:
     learner, out = make(on('forward', 'retreat', 'closed', 'ban', 'goal', 'approach'), timeout_ms=300)
     for t in range(0, 200, 10):

@@ -177,7 +177,9 @@
 #define FEAT_SIDE                    (1UL << 18)  /* memory pair LL in the state: the line was last seen on the left (01) or the right (10); what to do with it is learned */
 #define FEAT_SIGHTED                 (1UL << 19)  /* memory pair HH in the state: the line was seen since home or the start (01) or not yet (10); what to do with it is learned */
 #define FEAT_EXACT                   (1UL << 20)  /* a (+)example of exactly this state, not contradicted by a (-)example, acts before any hypothesis */
-#define FEAT_KNOWN_MASK              0x001FFFFFUL
+#define FEAT_STEADY                  (1UL << 21)  /* a rule's move off the target is held and judged as patiently as a draw */
+#define FEAT_BRIEF                   (1UL << 22)  /* a patient hold that has not reached the target in half the timeout is rule 5 */
+#define FEAT_KNOWN_MASK              0x007FFFFFUL
 /* {switch, any of these}: one row per need of a switch ("a|b": either will do);
  * an image with a switch and none of the switches of one of its rows is refused. */
 #define FEATURE_NEEDS_TABLE \
@@ -186,9 +188,11 @@
     {FEAT_CASES, 0x00000040UL}, \
     {FEAT_WIDE, 0x00040400UL}, \
     {FEAT_CROSSING, 0x00040400UL}, \
-    {FEAT_HOLD, 0x00010000UL} \
+    {FEAT_HOLD, 0x00010000UL}, \
+    {FEAT_STEADY, 0x00000100UL}, \
+    {FEAT_BRIEF, 0x00000100UL} \
 
-#define FEATURE_NEEDS_COUNT          6
+#define FEATURE_NEEDS_COUNT          8
 
 /* --- DJSM runtime constants (firmware_model/learner.py, rng.py) --- */
 #define CROSSING_GAP_MS              100

@@ -448,10 +448,26 @@ static decision_t rule5(uint32_t t_ms)
     return send_home(t_ms);
 }
 
-/* Variant patient: a draw that left one off-target state for another is still on its way. */
+/* Variant steady: a rule's move off the target is on its way as a draw is, so the
+ * same move from the same state gets the same verdict whoever chose it. */
+static bool steady(void)
+{
+    return on(FEAT_STEADY);
+}
+
+/* How long a patient hold may be on its way to the target (ms): the timeout, or half
+ * of it with variant brief (a pivot the wrong way that circles round to the line takes
+ * longer: it is no way back to it). */
+static uint16_t brief(void)
+{
+    return on(FEAT_BRIEF) ? (uint16_t)(st.cfg->timeout_ms / 2) : st.cfg->timeout_ms;
+}
+
+/* Variant patient: a draw that left one off-target state for another is still on its
+ * way (variant steady: a rule's move too). */
 static bool on_the_way(uint16_t s, bool random_hold)
 {
-    return on(FEAT_PATIENT) && random_hold && !target(s) && !target((uint16_t)st.hold_s);
+    return on(FEAT_PATIENT) && (random_hold || steady()) && !target(s) && !target((uint16_t)st.hold_s);
 }
 
 /* Variant crossing_hold: true when a crossing segment decides the side now. */
@@ -576,8 +592,8 @@ decision_t learner_on_sensors(uint32_t t_ms, const uint16_t adc[4])
         bool random_hold = st.hold_source == SRC_RANDOM;
         bool judged = learning && (random_hold || on(FEAT_CLOSED));
         if ((int16_t)s != st.hold_s && on_the_way(s, random_hold)) {
-            if (age_below(t_ms, st.hold_t0, timeout))
-                return drive(st.hold_action, SRC_RANDOM);
+            if (age_below(t_ms, st.hold_t0, brief()))
+                return drive(st.hold_action, st.hold_source);
             if (judged)
                 return rule5(t_ms);  /* the timeout ran out on the way to the target */
             clear_hold();
