@@ -124,6 +124,7 @@ class Learner:
         self.exact = features.exact
         self.steady = features.steady
         self.brief = features.brief
+        self.ahead = features.ahead
         #: Where each memory pair sits in the state (0: the variant has no such pair).
         self.side_pair = features.memory.index("side") + 1 if "side" in features.memory else 0
         self.sighted_pair = features.memory.index("sighted") + 1 if "sighted" in features.memory else 0
@@ -466,6 +467,8 @@ class Learner:
         if self.untried and self.mode == Mode.LEARN_RL:
             tried = self._exact_bits(Sign.POS, s) | self._exact_bits(Sign.NEG, s)
             fresh = [a for a in moves if not tried & action_bit(a)]
+            if self._ahead(s, fresh):
+                return Action.F
             if fresh:
                 return fresh[self.rng.below(len(fresh))]
         invalid = self.invalid_bits(s)
@@ -473,6 +476,11 @@ class Learner:
         if self.eager and Action.F in valid and self.target(s):
             return Action.F
         return valid[self.rng.below(len(valid))]
+
+    def _ahead(self, s: int, fresh: Sequence[int]) -> bool:
+        """Variant ``ahead``: F is drawn first among the untried moves ``fresh`` of a state
+        on the target (eager does so only once every move has been tried there)."""
+        return self.ahead and Action.F in fresh and self.target(s)
 
     def _exact_bits(self, sign: int, s: int) -> int:
         """C bits of the ``sign`` examples stored for exactly S."""

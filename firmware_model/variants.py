@@ -87,6 +87,9 @@ class Features:
     #: timeout at most; longer, it is rule 5.  A pivot the wrong way that circles round
     #: to the line (about 1.6 s) is then no way back to it.
     brief: bool = False
+    #: With ``untried``: in a state on the target, F is the first untried move drawn, so
+    #: of the moves that keep the target the one that makes way is the first one learned.
+    ahead: bool = False
 
 
 FORWARD_MOVES = (Action.F, Action.L, Action.R)
@@ -123,4 +126,5 @@ def features_of(bits: int) -> Features:
         exact=_on(bits, "exact"),
         steady=_on(bits, "steady"),
         brief=_on(bits, "brief"),
+        ahead=_on(bits, "ahead"),
     )

@@ -188,3 +188,6 @@ register("memory_v2", ("forward", "closed", "strict", "ban", "goal", "analogy", 
                        "sighted", "patient", "steady", "brief"),
          "memory_v1 with a rule's move judged as patiently as a draw, and a way back to the line "
          "that takes over half the timeout judged no way")
+register("memory_v3", ("forward", "closed", "strict", "ban", "goal", "analogy", "cases", "untried", "exact", "retreat",
+                       "sighted", "patient", "steady", "brief", "ahead"),
+         "memory_v2 with F tried first on the target: of the moves that keep it, the one that makes way")

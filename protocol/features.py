@@ -68,6 +68,7 @@ FEATURES: tuple[FeatureBit, ...] = (
                ("patient",)),
     FeatureBit(22, "brief", "a patient hold that has not reached the target in half the timeout is rule 5",
                ("patient",)),
+    FeatureBit(23, "ahead", "on the target, F is the first of the untried moves drawn", ("untried",)),
 )
 
 #: The memory pairs a variant's state carries, in word order (pair 1 first).

@@ -32,7 +32,7 @@ from sim.evaluation import evaluation_starts
 RING = str(Path(__file__).parent / "data" / "ring.json")
 TRACKS = (RING, "oval")
 SEEDS = (1, 2, 3)
-PRESETS = ("paper", "default", "memory_v2")
+PRESETS = ("paper", "default", "memory_v2", "memory_v3")
 TRAIN_TICKS = 900
 WORK_TICKS = 250
 #: Where HELLO and TELEMETRY carry ram_used (payload offsets): the real build's figure.
@@ -115,6 +115,8 @@ OTHERS = [
     # A rule's move judged patiently, the way back to the target cut to half the timeout.
     ("jsm_v1+patient+steady", ConflictPolicy.VOTE, "P2"),
     ("paper+forward+retreat+patient+brief+closed", ConflictPolicy.SPECIFIC, "P2 AND NOT P3"),
+    # F first among the untried moves on the target, with eager for once all are tried.
+    ("jsm_v1+untried+ahead+eager", ConflictPolicy.FIRST, "P1 OR P2 OR P3 OR P4"),
 ]
 
 

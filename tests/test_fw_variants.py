@@ -207,6 +207,21 @@ def test_brief_ends_a_patient_hold_at_half_the_timeout() -> None:
     assert [(e.rule, e.sign) for e in _examples(out)] == [(2, Sign.POS)]
 
 
+def test_ahead_draws_forward_first_among_the_untried_moves_on_the_target_only() -> None:
+    on_target = sensor_vector((False, True, True, False))  # sensors 2 and 3: P2 holds
+    off_target = sensor_vector((False, False, True, False))  # sensor 3 alone: P2 does not
+    for variant in (on('forward', 'untried'), on('forward', 'untried', 'eager'), on('forward', 'untried', 'ahead')):
+        firsts = {learner.draw(on_target) for learner, _ in (make(variant, seed=seed) for seed in range(1, 60))}
+        assert (firsts == {Action.F}) == bool(variant & BY_NAME['ahead'].mask), variant
+    firsts = {learner.draw(off_target) for learner, _ in (make(on('forward', 'untried', 'ahead'), seed=seed)
+                                                         for seed in range(1, 60))}
+    assert firsts == {Action.F, Action.L, Action.R}
+    # Once F has an example in the state, the other untried moves are drawn as before.
+    learner, _ = make(on('forward', 'untried', 'ahead'), seed=5)
+    learner.kb.examples(Sign.NEG).append(make_word(on_target, Action.F))
+    assert learner.draw(on_target) in (Action.L, Action.R)
+
+
 def test_approach_drives_forward_from_home_to_the_line_learning_nothing() -> None:
     learner, out = make(on('forward', 'retreat', 'closed', 'ban', 'goal', 'approach'), timeout_ms=300)
     for t in range(0, 200, 10):

@@ -179,7 +179,8 @@
 #define FEAT_EXACT                   (1UL << 20)  /* a (+)example of exactly this state, not contradicted by a (-)example, acts before any hypothesis */
 #define FEAT_STEADY                  (1UL << 21)  /* a rule's move off the target is held and judged as patiently as a draw */
 #define FEAT_BRIEF                   (1UL << 22)  /* a patient hold that has not reached the target in half the timeout is rule 5 */
-#define FEAT_KNOWN_MASK              0x007FFFFFUL
+#define FEAT_AHEAD                   (1UL << 23)  /* on the target, F is the first of the untried moves drawn */
+#define FEAT_KNOWN_MASK              0x00FFFFFFUL
 /* {switch, any of these}: one row per need of a switch ("a|b": either will do);
  * an image with a switch and none of the switches of one of its rows is refused. */
 #define FEATURE_NEEDS_TABLE \
@@ -190,9 +191,10 @@
     {FEAT_CROSSING, 0x00040400UL}, \
     {FEAT_HOLD, 0x00010000UL}, \
     {FEAT_STEADY, 0x00000100UL}, \
-    {FEAT_BRIEF, 0x00000100UL} \
+    {FEAT_BRIEF, 0x00000100UL}, \
+    {FEAT_AHEAD, 0x00002000UL} \
 
-#define FEATURE_NEEDS_COUNT          8
+#define FEATURE_NEEDS_COUNT          9
 
 /* --- DJSM runtime constants (firmware_model/learner.py, rng.py) --- */
 #define CROSSING_GAP_MS              100

@@ -366,6 +366,18 @@ static uint8_t nearest(uint16_t s)
     return action;
 }
 
+/* Variant ahead: F is drawn first among the untried moves of a state on the target
+ * (eager does so only once every move has been tried there). */
+static bool ahead(uint16_t s, const uint8_t *fresh, uint8_t k)
+{
+    if (!on(FEAT_AHEAD) || !target(s))
+        return false;
+    for (uint8_t i = 0; i < k; i++)
+        if (fresh[i] == ACT_F)
+            return true;
+    return false;
+}
+
 static uint8_t draw(uint16_t s)
 {
     uint8_t n;
@@ -380,6 +392,8 @@ static uint8_t draw(uint16_t s)
         for (uint8_t i = 0; i < n; i++)
             if (!(tried & action_bit(mv[i])))
                 pick[k++] = mv[i];
+        if (ahead(s, pick, k))
+            return ACT_F;
         if (k)
             return pick[rng_below(k)];
     }
