@@ -33,7 +33,7 @@ from paths import RING
 
 TRACKS = (RING, "oval")
 SEEDS = (1, 2, 3)
-PRESETS = ("paper", "default")
+PRESETS = ("paper", "default", "memory_v2", "memory_v3")
 TRAIN_TICKS = 900
 WORK_TICKS = 250
 #: Where HELLO and TELEMETRY carry ram_used (payload offsets): the real build's figure.
@@ -113,6 +113,11 @@ OTHERS = [
     ("reflex_v2+side+sighted+exact", ConflictPolicy.SPECIFIC, "P2"),
     ("paper+side+exact", ConflictPolicy.VOTE, "P2"),
     ("jsm_v1+sighted+wide+side", ConflictPolicy.FIRST, "P1 OR P2"),
+    # A rule's move judged patiently, the way back to the target cut to half the timeout.
+    ("jsm_v1+patient+steady", ConflictPolicy.VOTE, "P2"),
+    ("paper+forward+retreat+patient+brief+closed", ConflictPolicy.SPECIFIC, "P2 AND NOT P3"),
+    # F first among the untried moves on the target, with eager for once all are tried.
+    ("jsm_v1+untried+ahead+eager", ConflictPolicy.FIRST, "P1 OR P2 OR P3 OR P4"),
 ]
 
 
