@@ -207,7 +207,7 @@ def readme_learning(plan: Plan, runs: dict[str, list[dict[str, Any]]]) -> str:
     paper's observations in numbers."""
     tracks = [RunSpec(track=tr).load_track().name for tr in plan.tracks]
     columns = [("reproduction", "paper"), ("recommended", canonical(plan.recommended)),
-               *(("reflex", canonical(v)) for v in plan.reflexes)]
+               *(("earlier", canonical(v)) for v in plan.earlier), *(("reflex", canonical(v)) for v in plan.reflexes)]
 
     def cell(study: str, variant: str, target: str, track: str) -> str:
         sel = [r for r in runs[study] if (r["variant"], r["target"], r["track"]) == (variant, target, track)]
@@ -235,6 +235,11 @@ def readme_learning(plan: Plan, runs: dict[str, list[dict[str, Any]]]) -> str:
         f"* `{canonical(plan.recommended)}` (default): median rule share {rec['rule_share_median']:.3f}, median "
         f"two-lap time {rec['lap_time_ratio_median']:.2f} × the teacher's, training complete within two laps "
         f"in {rec['within_two_laps']} of {rec['runs']} runs.",
+        *(f"* `{v}` (the default before): median rule share {e['rule_share_median']:.3f}, median two-lap time "
+          f"{e['lap_time_ratio_median']:.2f} × the teacher's, good in {e['good']} of {e['runs']} runs against "
+          f"{rec['good']} of {rec['runs']}."
+          for v in map(canonical, plan.earlier)
+          for e in [study_summary([r for r in runs["earlier"] if r["variant"] == v])] if e["runs"]),
         f"* `paper`: the robot sat under one rule without moving for {STUCK_S:.0f} s or more in "
         f"{sum(r['training'].get('stuck_under_rule_s', 0) >= STUCK_S for r in repro)} of {len(repro)} runs, "
         f"and was caught in the rule-5 home trap ({HOME_TRAP_HOMES}+ homes, no (+)hypothesis) in "
@@ -366,11 +371,12 @@ def _page(plan: Plan, runs: dict[str, list[dict[str, Any]]], fig_dir: Path, base
     repro, repro_c = grouped("reproduction", *head)
     rec, rec_c = grouped("recommended", *head)
     reflex, reflex_c = grouped("reflex", *head)
+    earlier, earlier_c = grouped("earlier", *head)
     abl, abl_c = grouped("ablation", "variant", "target")
     gen, gen_c = grouped("generalisation", *head)
     teacher, teacher_c = grouped("teacher", *head)
-    figure_good_rates({**repro, **rec, **reflex}, fig_dir / "good_rate.png", "good runs (DESIGN section 5)",
-                      {**repro_c, **rec_c, **reflex_c})
+    figure_good_rates({**repro, **rec, **earlier, **reflex}, fig_dir / "good_rate.png", "good runs (DESIGN section 5)",
+                      {**repro_c, **rec_c, **earlier_c, **reflex_c})
     figure_training(group(runs["reproduction"] + runs["recommended"], "variant", "target"), fig_dir / "training.png")
     if abl:
         figure_good_rates(abl, fig_dir / "ablation.png", f"one idea at a time ({plan.tracks[0]}, "
@@ -427,6 +433,10 @@ def _page(plan: Plan, runs: dict[str, list[dict[str, Any]]], fig_dir: Path, base
     for target in PAPER_TARGETS:
         sel = [r for r in runs["recommended"] if r["target"] == target]
         lines += [f"Example knowledge bases, target `{target}`:", "", example_tables(sel), ""]
+    if earlier:
+        lines += ["### The default before, for comparison", "",
+                  "The same seeds, targets and tracks as the default (docs/djsm.md says why the default moved).", "",
+                  table(summary_rows(earlier, earlier_c), head + SUMMARY_HEADER), ""]
     lines += [
         "### The presets that drive by a reflex, for comparison",
         "",

@@ -34,6 +34,8 @@ NEW_TRACKS = ("docs/results/tracks/hairpin.json", "docs/results/tracks/kidney.js
 CONTROL_TRAIN_S = 0.01
 #: The presets that drive by a reflex, kept for comparison with the learned lost state.
 REFLEX_PRESETS = ("reflex_v1", "reflex_v2")
+#: The default before the present one (docs/djsm.md says why it moved).
+EARLIER_DEFAULTS = ("memory_v1",)
 
 
 def ablation_variants(preset: str = DEFAULT_VARIANT) -> tuple[str, ...]:
@@ -140,6 +142,8 @@ class Plan:
     recommended: str = DEFAULT_VARIANT
     ablation: tuple[str, ...] = ()
     reflexes: tuple[str, ...] = REFLEX_PRESETS
+    #: The presets that were the default before, with the seeds of the default beside it.
+    earlier: tuple[str, ...] = EARLIER_DEFAULTS
     tracks: tuple[str, ...] = tuple(BUILTIN_TRACKS)
     new_tracks: tuple[str, ...] = NEW_TRACKS
     new_targets: tuple[str, ...] = NEW_TARGETS
@@ -152,6 +156,7 @@ class Plan:
         main = {
             "reproduction": Study("reproduction", ("paper",), PAPER_TARGETS, self.tracks, self.seeds),
             "recommended": Study("recommended", (self.recommended,), PAPER_TARGETS, self.tracks, self.seeds),
+            "earlier": Study("earlier", self.earlier, PAPER_TARGETS, self.tracks, self.seeds),
             "reflex": Study("reflex", self.reflexes, PAPER_TARGETS, self.tracks, self.ablation_seeds),
             "ablation": Study("ablation", self.ablation or ablation_variants(self.recommended), PAPER_TARGETS,
                               first, self.ablation_seeds),

@@ -19,8 +19,8 @@ from paths import REPO
 pytestmark = pytest.mark.slow  # many full runs: left out of the fast inner loop
 
 STORE = REPO / "docs" / "results" / "runs.jsonl"
-#: (variant, seed): paper twice, the recommended preset, and a reflex preset.
-SAMPLE = (("paper", 4), ("paper", 3), ("default", 3), ("reflex_v2", 2))
+#: (variant, seed): paper twice, the recommended preset, the one before it, and a reflex preset.
+SAMPLE = (("paper", 4), ("paper", 3), ("default", 3), ("memory_v1", 3), ("reflex_v2", 2))
 TRAINING_KEYS = ("sim_seconds", "laps", "complete", "examples_pos", "examples_neg", "homes", "unknown_states",
                  "classified")
 
