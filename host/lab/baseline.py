@@ -74,7 +74,7 @@ def _run_djsm(task: BaselineTask) -> dict[str, Any]:
     training = run["training"]
     row = _common(task, run["result"], training["sim_seconds"], run["evaluation"])
     row.update({
-        "variant": task.variant,
+        "variant": run["variant"],  # canonical: what ran, whatever `default` means later
         # DJSM stops by itself once a whole lap passes without an unknown state.
         "complete": training["complete"],
         "homes": training["homes"],

@@ -308,8 +308,9 @@ def _baseline_key(method: str, target: str, track: str, seed: int, budget_s: flo
 
 
 def _baseline_current(row: dict[str, Any]) -> bool:
-    """A cached DJSM row judged as runs are now: each start on a robot of its own."""
-    return row["method"] != "djsm" or "start_seeds" in row["evaluation"]
+    """A cached DJSM row judged as runs are now (each start on a robot of its own) and
+    named by what it ran (a canonical spelling: ``default`` moves)."""
+    return row["method"] != "djsm" or ("start_seeds" in row["evaluation"] and canonical(row["variant"]) == row["variant"])
 
 
 def _baseline_section(plan: Plan, jobs: Jobs, log: Log, fig_dir: Path, run: bool = True) -> str:

@@ -27,6 +27,14 @@ def spec_key(spec: RunSpec) -> str:
     return json.dumps(fields, sort_keys=True)
 
 
+def stored_key(spec: dict[str, Any], result: dict[str, Any]) -> str:
+    """A stored run's key: its spec with the variant as the features it ran with (the
+    result's), not as its spelling means today (``default`` moves)."""
+    fields = dataclasses.asdict(RunSpec(**spec))
+    fields["variant"] = list(result["features"])
+    return json.dumps(fields, sort_keys=True)
+
+
 def _canonical_result(result: dict[str, Any]) -> dict[str, Any]:
     """A stored result as a run made today reports it: the variant in its canonical
     spelling and its ``features`` (runs stored before presets had neither)."""
@@ -57,9 +65,10 @@ class RunStore:
                     if not is_current(row["result"]):
                         self.stale += 1
                         continue  # to be made again
-                    key = spec_key(RunSpec(**row["spec"]))
+                    result = _canonical_result(row["result"])
+                    key = stored_key(row["spec"], result)
                     self.stale += key in self._lines  # stored again later: the later line counts
-                    self.runs[key] = _canonical_result(row["result"])
+                    self.runs[key] = result
                     self._lines[key] = line
 
     def missing(self, specs: Iterable[RunSpec]) -> list[RunSpec]:

@@ -9,7 +9,8 @@ import pytest
 
 from host.doc_blocks import read_block
 from host.lab.pages import regenerate
-from host.lab.presets import canonical
+from host.lab.experiment import RunSpec
+from host.lab.presets import canonical, parse_variant
 from host.lab.store import RunStore, spec_key
 from host.lab.studies import Plan
 from paths import RING
@@ -71,11 +72,24 @@ def test_the_store_drops_runs_judged_otherwise_and_keeps_the_rest_as_stored(tmp_
     current = {"spec": {"seed": 1}, "result": {"variant": "paper", "result_v1": "bad",
                                                "evaluation": {"start_seeds": [1001, 1002, 1003, 1004]}}}
     old = {"spec": {"seed": 2}, "result": {"variant": "paper", "result_v1": "bad", "evaluation": {}}}
-    again = {"spec": {"seed": 1}, "result": {**current["result"], "variant": "paper+ban"}}
+    again = {"spec": {"seed": 1}, "result": {**current["result"], "result": "good"}}
     lines = [json.dumps(current), json.dumps(old), json.dumps(again)]
     path.write_text("".join(line + "\n" for line in lines))
     store = RunStore(path)
-    assert store.stale == 2 and len(store.runs) == 1
+    assert store.stale == 2 and len(store.runs) == 1 and store.runs[next(iter(store.runs))]["result"] == "good"
     store.compact()
     assert path.read_text() == lines[2] + "\n"  # the later line of seed 1, byte for byte
     assert RunStore(path).stale == 0
+
+
+def test_a_stored_run_is_found_by_what_it_ran_not_by_what_its_spelling_means_now(tmp_path: Path) -> None:
+    # A run stored as `default` when default was another preset is that preset's run.
+    path = tmp_path / "runs.jsonl"
+    result = {"variant": "memory_v1", "features": parse_variant("memory_v1").names, "result_v1": "bad",
+              "evaluation": {"start_seeds": [1001, 1002, 1003, 1004]}}
+    spec = {"variant": "default", "seed": 1}
+    path.write_text(json.dumps({"spec": spec, "result": result}) + "\n")
+    store = RunStore(path)
+    assert store.get([RunSpec(variant="memory_v1", seed=1)]) == [result]
+    assert store.missing([RunSpec(variant="default", seed=1)]) == ([RunSpec(variant="default", seed=1)]
+                                                                   if canonical("default") != "memory_v1" else [])

@@ -29,7 +29,8 @@ def _stored(variant: str, seed: int) -> tuple[dict, dict]:
     for line in STORE.read_text().splitlines():
         row = json.loads(line)
         spec = row["spec"]
-        if (canonical(spec["variant"]), spec["seed"], spec["target"], spec["track"], spec["mode"],
+        # By what ran (the result's variant), not by the spelling: `default` moves.
+        if (canonical(row["result"]["variant"]), spec["seed"], spec["target"], spec["track"], spec["mode"],
                 spec["max_train_s"]) == (canonical(variant), seed, "P2", "oval", "rl", 300.0) \
                 and "result_v1" in row["result"]:
             return spec, row["result"]
