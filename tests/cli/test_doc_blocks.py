@@ -60,8 +60,8 @@ def test_readme_learning_block_is_the_output_of_djsm_results() -> None:
     store = RunStore(REPO / "docs" / "results" / "runs.jsonl")
     studies = plan.studies()
     runs = {name: run_study(studies[name], store, 1, lambda _: None, run=False)
-            for name in ("reproduction", "recommended", "reflex", "generalisation", "reproduction control",
-                         "recommended control", "reflex control")}
+            for name in ("reproduction", "recommended", "earlier", "reflex", "generalisation",
+                         "reproduction control", "recommended control", "earlier control", "reflex control")}
     assert block == readme_learning(plan, runs), "README is out of step with docs/results: run djsm results --readme"
 
 
