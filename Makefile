@@ -25,8 +25,8 @@ run: $(STAMP)
 	$(VENV)/bin/djsm run
 
 test: $(STAMP)
-	@echo "make: running the test suite (several minutes)"
-	$(PY) -m pytest -q
+	@echo "make: running the test suite, one worker per core (a few minutes)"
+	$(PY) -m pytest -q -n auto --dist loadfile
 
 bench: $(STAMP)
 	@echo "make: djsm bench: measuring the speed figures, then rewriting docs/bench.json and the README block"

@@ -65,6 +65,11 @@ _AVR_LEFT_OUT = pytest.StashKey[str]()
 def pytest_terminal_summary(terminalreporter: pytest.TerminalReporter, exitstatus: int,
                             config: pytest.Config) -> None:
     line = config.stash.get(_AVR_LEFT_OUT, None)
+    missing = avr.toolchain_missing()
+    if line is None and missing:
+        # Test workers side by side (pytest -n) left them out, each in its own process:
+        # the controller, which collected nothing, says so once.
+        line = f"AVR firmware tests skipped: {missing} not installed; {avr.INSTALL_HINT}"
     if line:
         terminalreporter.write_line(line)
 

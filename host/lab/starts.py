@@ -38,6 +38,7 @@ from host.lab.pool import map_ordered
 from host.runtime.firmware_process import firmware_link
 from host.runtime.link import Link, LinkStats
 from host.runtime.session import KbSnapshot, Session
+from host.runtime.transports import pty
 
 #: What watches every control tick of a run: (phase, session, observation, drive).
 TickCallback = Callable[[str, Session, Observation, Drive], None]
@@ -95,6 +96,15 @@ def run_start(job: StartJob, on_tick: TickCallback | None = None,
         return {"start": start, "link": link.stats.as_json()}
 
 
+def _run_start_beside_others(job: StartJob) -> dict[str, Any]:
+    """:func:`run_start` in a worker process whose siblings run starts too: its pty
+    waits in ``select`` without spinning first (on 2 cores, hosts that spin side by
+    side take the cores their firmware processes need: a default run over the pty took
+    about twice as long, `djsm bench`'s ``run_wall_s``)."""
+    pty.SPIN_S = 0.0  # this worker process's own setting
+    return run_start(job)
+
+
 def start_jobs(where: str, flash: Path, workdir: Path, track: Track, world_config: WorldConfig,
                config: FirmwareConfig, kb: KbSnapshot, config_crc: int, seed: int) -> list[StartJob]:
     """A job per start, each with its own copy of the trained robot's ``flash`` in ``workdir``."""
@@ -118,7 +128,7 @@ def run_starts(jobs: Sequence[StartJob], on_tick: TickCallback | None = None,
     if workers > 1 and jobs[0].where in SIDE_BY_SIDE and not watched:
         # A worker per core, not per start: each start is two processes in lockstep,
         # and more of them than cores only queue for the CPU.
-        done = map_ordered(run_start, jobs, workers)
+        done = map_ordered(_run_start_beside_others, jobs, workers)
     else:
         done = [run_start(job, on_tick, attach) for job in jobs]
     return [d["start"] for d in done], LinkStats.total(LinkStats(**d["link"]) for d in done)

@@ -64,7 +64,8 @@ def test_the_baseline_cache_tells_djsm_variants_apart(tmp_path: Path) -> None:
         assert f"DJSM variant {canonical(variant)}" in text
     assert not logged, "a variant measured before is not run again"
     rows = [json.loads(line) for line in (tmp_path / "baseline.jsonl").read_text().splitlines()]
-    assert sorted(r.get("variant", "-") for r in rows if r["method"] == "djsm") == ["forward"] * 2 + ["paper"] * 2, "stored as spelled; keyed by features"
+    # Stored by what ran (the canonical spelling), so a row outlives a move of `default`.
+    assert sorted(r["variant"] for r in rows if r["method"] == "djsm") == ["paper"] * 2 + ["paper+forward"] * 2
 
 
 def test_the_store_drops_runs_judged_otherwise_and_keeps_the_rest_as_stored(tmp_path: Path) -> None:

@@ -22,15 +22,17 @@ READ_CHUNK = 4096
 #: How long a waiting read polls before it sleeps in select.  In lockstep the reply
 #: comes within a fraction of a millisecond, and a thread woken from select pays the
 #: pty's wake-up latency on every tick; polling that briefly first is the usual
-#: low-latency trade (a little CPU while waiting for a fast reply).
+#: low-latency trade (a little CPU while waiting for a fast reply).  It pays when one
+#: loop has the machine; loops side by side set it to 0 (see :mod:`host.lab.starts`),
+#: since spinning hosts then take the cores their firmware processes need.
 SPIN_S = 0.0005
 
 
 class PtyPort:
     """The master side of a pty, with the pyserial calls the host uses."""
 
-    def __init__(self, spin_s: float = SPIN_S) -> None:
-        self.spin_s = spin_s
+    def __init__(self, spin_s: float | None = None) -> None:
+        self.spin_s = SPIN_S if spin_s is None else spin_s
         self._master, self._slave = os.openpty()
         tty.setraw(self._slave, termios.TCSANOW)
         os.set_blocking(self._master, False)
