@@ -124,12 +124,7 @@ UNTUNED: dict[str, Callable[[], Track]] = {
 
 def write_untuned_tracks(directory: Path) -> list[Path]:
     """Write the never-tuned tracks' JSON into directory; returns the paths written."""
-    written = []
-    for name, build in UNTUNED.items():
-        path = directory / f"{name}.json"
-        path.write_text(track_json(build()), encoding="utf-8")
-        written.append(path)
-    return written
+    return _write(UNTUNED, directory)
 
 
 # Keyed in the order of BUILTIN_TRACKS (a test holds the two together).
@@ -138,8 +133,12 @@ BUILDERS: dict[str, Callable[[], Track]] = {"oval": oval, "corners": corners, "s
 
 def write_builtin_tracks(directory: Path) -> list[Path]:
     """Write every built-in track's JSON into directory; returns the paths written."""
+    return _write(BUILDERS, directory)
+
+
+def _write(builders: dict[str, Callable[[], Track]], directory: Path) -> list[Path]:
     written = []
-    for name, build in BUILDERS.items():
+    for name, build in builders.items():
         path = directory / f"{name}.json"
         path.write_text(track_json(build()), encoding="utf-8")
         written.append(path)
