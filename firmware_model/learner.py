@@ -184,7 +184,11 @@ class Learner:
     # --- ticks ------------------------------------------------------------------
 
     def on_sensors(self, t_ms: int, adc: Sequence[int]) -> Drive:
-        """One control tick in modes idle, reinforcement and work."""
+        """One control tick in modes idle, reinforcement and work.
+
+        The paper's path: judge the move held since the last change of S (rules 1-5),
+        then an embedded (+)hypothesis decides, else a random draw.  Each idea of the
+        improved variants is a method named after its feature."""
         self.t_ms = t_ms
         s = self.sensors.update(adc)
         mode = self.mode
@@ -195,61 +199,86 @@ class Learner:
         learning = mode == Mode.LEARN_RL
         self._remember(s)
         if learning and self.approaching:
-            if self.lost_t0 == NONE:
-                self.lost_t0 = t_ms
-            if s == LINE_LOST and t_ms - self.lost_t0 < self.timeout_ms:
-                return self._drive(t_ms, Action.F, Source.RANDOM)
-            self.approaching = False  # the line is in sight (or F did not find it): learning starts
-            self.lost_t0 = NONE
+            drive = self._approach(t_ms, s)
+            if drive is not None:
+                return drive
         lost = s == LINE_LOST
         if self.side_pair or self.sighted_pair:
             s |= self._memory()  # from here on S is the whole state, memory pairs included
         if self.hold_s != NONE:
-            random_hold = self.hold_source == Source.RANDOM
-            judged = learning and (random_hold or self.closed)
-            if s != self.hold_s and self._on_the_way(s, random_hold):
-                if t_ms - self.hold_t0 < self._brief():
-                    return self._drive(t_ms, self.hold_action, self.hold_source)
-                # The timeout ran out on the way to the target: rule 5 (work mode: draw again).
-                if judged:
-                    return self._rule5(t_ms)
-                self._clear_hold()
-            elif s != self.hold_s:
-                if judged:
-                    self._classify(self.hold_s, self.hold_action, s, t_ms)
-                self._clear_hold()
-            elif t_ms - self.hold_t0 >= self.timeout_ms and (random_hold or self.closed):
-                if judged and self.keep_goal and self.target(s):
-                    # The goal held for the whole timeout: the action is good here.
-                    self._store(Sign.POS, make_word(s, self.hold_action), 4, t_ms)
-                    self.hold_t0 = t_ms
-                    return self._drive(t_ms, self.hold_action, self.hold_source)
-                if judged:
-                    return self._rule5(t_ms)
-                self._clear_hold()  # work mode: draw again, nobody to send home
-            elif random_hold:
-                return self._drive(t_ms, self.hold_action, Source.RANDOM)
+            drive = self._judge_hold(s, t_ms, learning)
+            if drive is not None:
+                return drive
         if self.recover and lost:
             return self._recover(t_ms, learning)
         action = self.decide(s)
         if action:
             if self.closed and (self.hold_s == NONE or self.hold_action != action):
-                # The outcome of a rule's action is judged too: hold it like a draw.
-                self.hold_s, self.hold_action, self.hold_t0 = s, action, t_ms
-                self.hold_source = Source.HYPOTHESIS
+                self._closed(s, action, t_ms)
             return self._drive(t_ms, action, Source.HYPOTHESIS)
         if self.analogy == "always" or (self.analogy and mode == Mode.WORK):
             action = self.nearest(s)
             if action:
                 if self.closed and learning:
-                    self.hold_s, self.hold_action, self.hold_t0 = s, action, t_ms
-                    self.hold_source = Source.HYPOTHESIS
+                    self._closed(s, action, t_ms)
                 return self._drive(t_ms, action, Source.HYPOTHESIS)
         self.unknown_states += 1
         action = self.draw(s)
         self.hold_s, self.hold_action, self.hold_t0 = s, action, t_ms
         self.hold_source = Source.RANDOM
         return self._drive(t_ms, action, Source.RANDOM)
+
+    def _approach(self, t_ms: int, s: int) -> Drive | None:
+        """Variant ``approach``: from home, F until the line is in sight (or the timeout);
+        None once learning starts."""
+        if self.lost_t0 == NONE:
+            self.lost_t0 = t_ms
+        if s == LINE_LOST and t_ms - self.lost_t0 < self.timeout_ms:
+            return self._drive(t_ms, Action.F, Source.RANDOM)
+        self.approaching = False  # the line is in sight (or F did not find it): learning starts
+        self.lost_t0 = NONE
+        return None
+
+    def _judge_hold(self, s: int, t_ms: int, learning: bool) -> Drive | None:
+        """The move held since S was ``hold_s``: judged when S changes (rule 1-3) or the
+        timeout runs out (rule 5), kept on otherwise; None when this tick decides anew.
+
+        A draw is held and judged (the paper); a rule's move too with ``closed``; a hold
+        on its way from one off-target state to another waits (``patient``, ``steady``,
+        ``brief``); the goal kept for the whole timeout is good (``goal``)."""
+        random_hold = self.hold_source == Source.RANDOM
+        judged = learning and (random_hold or self.closed)
+        if s != self.hold_s and self._on_the_way(s, random_hold):
+            if t_ms - self.hold_t0 < self._brief():
+                return self._drive(t_ms, self.hold_action, self.hold_source)
+            # The timeout ran out on the way to the target: rule 5 (work mode: draw again).
+            if judged:
+                return self._rule5(t_ms)
+            self._clear_hold()
+        elif s != self.hold_s:
+            if judged:
+                self._classify(self.hold_s, self.hold_action, s, t_ms)
+            self._clear_hold()
+        elif t_ms - self.hold_t0 >= self.timeout_ms and (random_hold or self.closed):
+            if judged and self.keep_goal and self.target(s):
+                return self._goal(s, t_ms)
+            if judged:
+                return self._rule5(t_ms)
+            self._clear_hold()  # work mode: draw again, nobody to send home
+        elif random_hold:
+            return self._drive(t_ms, self.hold_action, Source.RANDOM)
+        return None
+
+    def _goal(self, s: int, t_ms: int) -> Drive:
+        """Variant ``goal``: the goal held for the whole timeout: the action is good here."""
+        self._store(Sign.POS, make_word(s, self.hold_action), 4, t_ms)
+        self.hold_t0 = t_ms
+        return self._drive(t_ms, self.hold_action, self.hold_source)
+
+    def _closed(self, s: int, action: int, t_ms: int) -> None:
+        """Variant ``closed``: the outcome of a rule's action is judged too: hold it like a draw."""
+        self.hold_s, self.hold_action, self.hold_t0 = s, action, t_ms
+        self.hold_source = Source.HYPOTHESIS
 
     def _remember(self, s: int) -> None:
         """Keep what the memory pairs and the reflex read from earlier ticks."""
