@@ -143,6 +143,7 @@ def parse_variant(text: str) -> Variant:
     if not match:
         raise UsageError(f"variant {text!r} is not PRESET[+feature|-feature ...]; allowed {_allowed()}")
     feats = set(_head(match.group(1)))
+    had = set(feats)  # everything the composition has had: a removed feature may be named again
     for sign, raw in _TERM.findall(match.group(2)):
         name = raw.lower()
         if name not in BY_NAME:
@@ -150,17 +151,33 @@ def parse_variant(text: str) -> Variant:
                              f"{', '.join(f.name for f in FEATURES)}")
         if sign == "+" and name in feats:
             raise UsageError(f"variant {text!r}: {name!r} is already in {match.group(1)!r}")
-        if sign == "-" and name not in feats:
+        if sign == "-" and name not in had:
             raise UsageError(f"variant {text!r}: {name!r} is not in {match.group(1)!r}, nothing to remove")
         if sign == "+":
             feats.add(name)
+            had.add(name)
         else:
-            feats.discard(name)
+            # An idea goes with what is built on it: default-untried leaves out what needs untried.
+            feats -= needing(name, feats)
     try:
         check_features(feature_bits(feats))
     except ConfigImageError as exc:
         raise UsageError(f"variant {text!r}: {exc}") from exc
     return Variant(frozenset(feats))
+
+
+def needing(feature: str, features: Iterable[str]) -> set[str]:
+    """``feature`` and every one of ``features`` that cannot stay without it."""
+    present = set(features)
+    gone = {feature}
+    changed = True
+    while changed:
+        changed = False
+        for f in present - gone:
+            if any(not any(n in present - gone for n in need.split("|")) for need in BY_NAME[f].needs):
+                gone.add(f)
+                changed = True
+    return gone
 
 
 def canonical(text: str) -> str:

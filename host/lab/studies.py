@@ -9,7 +9,7 @@ study paired with its untrained control.  :func:`run_study` makes what the
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from typing import Any
 
 from protocol.features import BY_NAME
@@ -18,7 +18,7 @@ from sim.track_shapes import UNTUNED
 
 from host.lab.experiment import DEFAULT_VARIANT, RunSpec
 from host.lab.pool import Jobs
-from host.lab.presets import canonical, parse_variant
+from host.lab.presets import canonical, needing, parse_variant
 from host.lab.store import RunStore
 from host.lab.sweep import map_runs
 
@@ -45,7 +45,7 @@ def ablation_variants(preset: str = DEFAULT_VARIANT) -> tuple[str, ...]:
     out = ["paper", canonical(preset)]
     for f in sorted(features):
         out.append(canonical("paper+" + "+".join(_with_needs(f))))
-        out.append(canonical(preset + "".join(f"-{g}" for g in sorted(_needing(f, features)))))
+        out.append(canonical(preset + "".join(f"-{g}" for g in sorted(needing(f, features)))))
     return tuple(dict.fromkeys(out))
 
 
@@ -55,21 +55,6 @@ def _with_needs(feature: str) -> list[str]:
     for need in BY_NAME[feature].needs:
         names += [n for n in _with_needs(need.split("|")[0]) if n not in names]
     return names
-
-
-def _needing(feature: str, features: Iterable[str]) -> set[str]:
-    """``feature`` and every feature of ``features`` that cannot stay without it."""
-    gone = {feature}
-    changed = True
-    while changed:
-        changed = False
-        for f in features:
-            if f in gone:
-                continue
-            if any(not any(n in set(features) - gone for n in need.split("|")) for need in BY_NAME[f].needs):
-                gone.add(f)
-                changed = True
-    return gone
 
 
 Log = Callable[[str], None]
