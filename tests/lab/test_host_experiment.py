@@ -81,7 +81,7 @@ def test_builtin_teacher_is_good_with_the_firmware_moves(track: str) -> None:
         (RunSpec(track="no/such/track.json"), "no/such/track.json"),
         (RunSpec(variant="best"), "'best' is neither a preset nor a feature; allowed presets: default, paper"),
         (RunSpec(variant="default+wings"), "'wings' is not a feature; allowed features: forward, retreat"),
-        (RunSpec(variant="default-analogy"), "'cases' needs 'analogy'"),
+        (RunSpec(variant="paper+cases"), "'cases' needs 'analogy'"),
         (RunSpec(mode="dream"), "mode 'dream'"),
     ],
 )
