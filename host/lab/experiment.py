@@ -11,7 +11,7 @@ import dataclasses
 import math
 import tempfile
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -39,7 +39,7 @@ from sim.evaluation import OFF_LINE_WIDTHS, V1, V2, evaluation_starts
 from host.errors import LinkError, UsageError
 from host.lab.evaluation import evaluate_controller, evaluation_block, teacher_seconds, time_limit_s, verdicts
 from host.lab.presets import DEFAULT, Variant, parse_variant, variant_of_bits
-from host.lab.starts import TickCallback, controller_of, run_starts, start_jobs, start_seed
+from host.lab.starts import TickCallback, controller_of, run_starts, start_jobs, start_seeds
 from host.runtime import flasher
 from host.runtime.firmware_process import STARTED_HERE, firmware_link
 from host.runtime.kb_tools import kb_json
@@ -248,11 +248,10 @@ class _StuckUnderRule:
         self.longest_ms = max(self.longest_ms, obs.t_ms - self._t0)
 
 
-def evaluate_on_one_robot(session: Session, config: FirmwareConfig, seed: int,
+def evaluate_on_one_robot(session: Session, config: FirmwareConfig, seeds: Sequence[int],
                           on_tick: TickCallback | None = None) -> dict[str, Any]:
     """DESIGN section 5 on the one robot of a user's port: the starts one after the other,
     each in work mode, its sensors seeded as on robots of their own."""
-    seeds = [start_seed(seed, i) for i in range(len(evaluation_starts(session.track)))]
     return evaluate_controller(session.world, config, controller_of(session, on_tick),
                                before_start=lambda: session.set_mode(Mode.WORK), seeds=seeds)
 
@@ -261,13 +260,13 @@ def evaluate(session: Session, where: str, flash: str | None, workdir: Path, con
              config_crc: int, seed: int, world_config: WorldConfig, on_tick: TickCallback | None = None,
              attach: Callable[[Link], None] | None = None) -> tuple[dict[str, Any], LinkStats]:
     """The ``evaluation`` block and the counters of the links it used: each start on a
-    robot booted from a copy of ``flash`` (:mod:`host.lab.starts`), or, on a user's
-    port (``flash`` None), on that one robot."""
-    seeds = [start_seed(seed, i) for i in range(len(evaluation_starts(session.track)))]
-    if flash is None:
-        evaluation, stats = evaluate_on_one_robot(session, config, seed, on_tick), LinkStats()
+    robot booted from a copy of ``flash`` (:mod:`host.lab.starts`) where the firmware
+    is started here, or, on a user's port, on that one robot."""
+    seeds = start_seeds(seed, session.track)
+    if where not in STARTED_HERE or flash is None:
+        evaluation, stats = evaluate_on_one_robot(session, config, seeds, on_tick), LinkStats()
     else:
-        jobs = start_jobs(where, Path(flash), workdir, session.track, world_config, config, kb, config_crc, seed)
+        jobs = start_jobs(where, Path(flash), workdir, session.track, world_config, config, kb, config_crc, seeds)
         starts, stats = run_starts(jobs, on_tick, attach)
         evaluation = evaluation_block(session.track, config, starts)
     return {**evaluation, "start_seeds": seeds}, stats
@@ -355,7 +354,7 @@ def run_experiment(spec: RunSpec, where: str = "subprocess", flash: str | None =
             if where in STARTED_HERE:
                 link.command(KbSave())  # what was learned, in the flash the starts boot from
             wall_eval = time.perf_counter()
-            evaluation, eval_link = evaluate(session, where, flash if where in STARTED_HERE else None, Path(tmp),
+            evaluation, eval_link = evaluate(session, where, flash, Path(tmp),
                                              config, kb, hello.config_crc, spec.seed, world_config, on_tick, attach)
             match = teacher_match(session, session.world.t_ms, training.get("teacher_states", ())) \
                 if spec.mode == "teacher" else None
@@ -428,7 +427,7 @@ def evaluate_only(where: str = "subprocess", flash: str | None = None, track_nam
             session = Session(link, world, track)
             session.config_crc = hello.config_crc
             kb = session.read_kb()
-            evaluation, eval_link = evaluate(session, where, flash if where in STARTED_HERE else None, Path(tmp),
+            evaluation, eval_link = evaluate(session, where, flash, Path(tmp),
                                              config, kb, hello.config_crc, seed, world_config, on_tick, attach)
             session.set_mode(Mode.IDLE)
             status = session.status()

@@ -47,9 +47,9 @@ TickCallback = Callable[[str, Session, Observation, Drive], None]
 SIDE_BY_SIDE = ("subprocess", "avr")
 
 
-def start_seed(seed: int, index: int) -> int:
-    """The sensor-noise seed of evaluation start ``index`` of a run seeded ``seed``."""
-    return 1000 * seed + index + 1
+def start_seeds(seed: int, track: Track) -> list[int]:
+    """The sensor-noise seed of each evaluation start of a run seeded ``seed``."""
+    return [1000 * seed + index + 1 for index in range(len(evaluation_starts(track)))]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -106,14 +106,14 @@ def _run_start_beside_others(job: StartJob) -> dict[str, Any]:
 
 
 def start_jobs(where: str, flash: Path, workdir: Path, track: Track, world_config: WorldConfig,
-               config: FirmwareConfig, kb: KbSnapshot, config_crc: int, seed: int) -> list[StartJob]:
-    """A job per start, each with its own copy of the trained robot's ``flash`` in ``workdir``."""
+               config: FirmwareConfig, kb: KbSnapshot, config_crc: int, seeds: Sequence[int]) -> list[StartJob]:
+    """A job per start (``seeds``: their sensor-noise seeds), each with its own copy of
+    the trained robot's ``flash`` in ``workdir``."""
     jobs = []
-    for index in range(len(evaluation_starts(track))):
+    for index, seed in enumerate(seeds):
         copy = workdir / f"start-{index + 1}.flash"
         shutil.copyfile(flash, copy)
-        jobs.append(StartJob(index, where, str(copy), track, world_config, config, kb, config_crc,
-                             start_seed(seed, index)))
+        jobs.append(StartJob(index, where, str(copy), track, world_config, config, kb, config_crc, seed))
     return jobs
 
 

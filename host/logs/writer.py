@@ -282,8 +282,7 @@ class SessionLog:
         self.pose_every = max(1, pose_every)
         self.announce = announce
         self.subscribers: list[Subscriber] = []
-        self.link: Link | None = None  # the link attached last
-        self.links: list[Link] = []
+        self.links: list[Link] = []  # the training robot's, then one per evaluation start
         self._robot = 0  # whose frames the last frame record was
         self._writer = _NoFile() if path is None else JsonlWriter(Path(path), hold, unique)
         self._t0 = time.perf_counter()
@@ -323,7 +322,7 @@ class SessionLog:
         """Show a written record to the subscribers (``None`` when there are none)."""
         for subscriber in self.subscribers:
             subscriber(record)  # type: ignore[arg-type]
-        if flushed and self.link is not None:
+        if flushed and self.links:
             # Link counters ride along with each flush: at most a second apart.
             link = self._link_record(now)
             self._writer.write(link, now)
@@ -364,7 +363,6 @@ class SessionLog:
         attaches each robot it uses, one for training and one per evaluation start."""
         self._writer.open()  # the robot is reached: from here on the session is worth a file
         robot = len(self.links)
-        self.link = link
         self.links.append(link)
         link.taps.append(lambda direction, frame, msg: self._tap(direction, frame, msg, robot))
 
@@ -480,7 +478,7 @@ class SessionLog:
         if self._closed:
             return
         self._closed = True
-        if error is not None and self.link is None and self._writer.holding:
+        if error is not None and not self.links and self._writer.holding:
             # It ended before reaching a robot (a port that would not open): nothing of a
             # session to keep, and the error is the command's to print.
             self._writer.discard()
@@ -489,7 +487,7 @@ class SessionLog:
         if error is not None:
             self._emit({"rec": "event", "t": round(now - self._t0, 6), "event": "error",
                         "error": type(error).__name__, "message": str(error)}, now)
-        if self.link is not None:
+        if self.links:
             self._emit(self._link_record(now), now)
         self._writer.close()
         if self.path is None:
