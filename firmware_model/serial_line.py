@@ -9,6 +9,9 @@ A wait first polls the descriptor for up to ``SPIN_S`` before it sleeps in ``sel
 in lockstep the next frame comes a fraction of a millisecond after the last reply, and
 a process woken from ``select`` pays the scheduler's wake-up latency on every tick.  A
 real superloop polls its RX flag the same way; the host's pty port does likewise.
+Spinning pays only while the host has a core of its own; where the cores are taken,
+the spin holds the core the host needs to send the next frame, so a spin that ends
+without a byte is left out of the next waits, more of them each time in a row.
 """
 
 from __future__ import annotations
@@ -20,6 +23,8 @@ from typing import Any
 
 #: How long a wait polls before it sleeps (seconds).
 SPIN_S = 0.0005
+#: The most waits a spin that found nothing is left out for (the backoff doubles up to it).
+MAX_SPIN_BACKOFF = 256
 
 
 class SerialLine:
@@ -31,6 +36,8 @@ class SerialLine:
         except (AttributeError, OSError, ValueError):
             self._fd = None
         self.timeout = port.timeout if port.timeout is not None else 0.05
+        self._skip = 0  # waits left that do not spin
+        self._backoff = 1  # waits the next spin that finds nothing leaves out
 
     def read_some(self, max_bytes: int) -> bytes:
         """What has arrived, at most ``max_bytes``, without waiting."""
@@ -48,11 +55,13 @@ class SerialLine:
         """Block until a byte has arrived or ``timeout`` seconds passed."""
         if self._fd is not None:
             fds = [self._fd]
-            if self.spin_s > 0:
+            if self.spin_s > 0 and timeout > 0 and self._spin_now():
                 end = time.perf_counter() + min(self.spin_s, timeout)
                 while time.perf_counter() < end:
                     if select.select(fds, [], [], 0)[0]:
+                        self._backoff = 1
                         return True
+                self._skip, self._backoff = self._backoff, min(2 * self._backoff, MAX_SPIN_BACKOFF)
             readable, _, _ = select.select(fds, [], [], timeout)
             return bool(readable)
         deadline = time.monotonic() + timeout
@@ -60,6 +69,13 @@ class SerialLine:
             if time.monotonic() >= deadline:
                 return False
             time.sleep(0.001)
+        return True
+
+    def _spin_now(self) -> bool:
+        """Whether this wait may spin (False while a spin that found nothing backs off)."""
+        if self._skip:
+            self._skip -= 1
+            return False
         return True
 
     def write(self, data: bytes) -> int | None:

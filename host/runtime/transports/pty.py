@@ -22,10 +22,41 @@ READ_CHUNK = 4096
 #: How long a waiting read polls before it sleeps in select.  In lockstep the reply
 #: comes within a fraction of a millisecond, and a thread woken from select pays the
 #: pty's wake-up latency on every tick; polling that briefly first is the usual
-#: low-latency trade (a little CPU while waiting for a fast reply).  It pays when one
-#: loop has the machine; loops side by side set it to 0 (see :mod:`host.lab.starts`),
-#: since spinning hosts then take the cores their firmware processes need.
+#: low-latency trade (a little CPU while waiting for a fast reply).  It pays only
+#: while the peer has a core of its own: where the cores are taken (other loops side
+#: by side, other work on the machine), a spinning reader holds the core its peer needs
+#: to answer, and every tick costs the whole spin.  So a spin that ends without a reply
+#: is not tried again for a while (:class:`SpinBackoff`).
 SPIN_S = 0.0005
+#: The most waits a spin that found nothing is left out for (the backoff doubles up to it).
+MAX_SPIN_BACKOFF = 256
+
+
+class SpinBackoff:
+    """Whether the next wait may spin: after a spin that caught nothing, the next
+    ``backoff`` waits sleep at once, ``backoff`` doubling with each such spin in a row
+    (up to MAX_SPIN_BACKOFF) and falling back to 1 when a spin catches its reply.
+
+    On a machine with a core to spare the replies come within the spin and it spins
+    every time; where the spin itself keeps the peer off the CPU, it is tried once in
+    a growing number of waits, so its cost shrinks to a fraction of a tick."""
+
+    def __init__(self) -> None:
+        self.skip = 0
+        self.backoff = 1
+
+    def may_spin(self) -> bool:
+        if self.skip:
+            self.skip -= 1
+            return False
+        return True
+
+    def caught(self) -> None:
+        self.backoff = 1
+
+    def missed(self) -> None:
+        self.skip = self.backoff
+        self.backoff = min(2 * self.backoff, MAX_SPIN_BACKOFF)
 
 
 class PtyPort:
@@ -33,6 +64,7 @@ class PtyPort:
 
     def __init__(self, spin_s: float | None = None) -> None:
         self.spin_s = SPIN_S if spin_s is None else spin_s
+        self.spin = SpinBackoff()
         self._master, self._slave = os.openpty()
         tty.setraw(self._slave, termios.TCSANOW)
         os.set_blocking(self._master, False)
@@ -43,10 +75,12 @@ class PtyPort:
         """What has arrived; with ``wait``, up to ``timeout`` for the first byte."""
         if self._master < 0:
             raise LinkError("pty is closed")
-        if wait and self.spin_s > 0:
+        if wait and self.spin_s > 0 and self.spin.may_spin():
             data = self._poll_briefly()
             if data:
+                self.spin.caught()
                 return data
+            self.spin.missed()
         if wait:
             r, _, _ = select.select([self._master], [], [], self.timeout)
             if not r:
