@@ -1,4 +1,13 @@
-"""The firmware's command line: open the port, boot, serve until SIGINT/SIGTERM."""
+"""The firmware's command line: open the port, boot, serve until SIGINT/SIGTERM.
+
+SIGUSR1 is the board's reset pin: a power-on reset in the same process, the board
+built anew on the same port from what its flash file holds then (RAM, counters and
+the UART's rings start from nothing, the unasked HELLO follows).  That is what a
+programmer does to a real part: hold it in reset, write its EEPROM, release it; the
+host uses it to flash robots it started ahead of time (``host.lab.starts``).  A
+signal wakes the superloop at once (``signal.set_wakeup_fd``), so neither a reset
+nor a stop waits for the idle timeout.
+"""
 
 from __future__ import annotations
 
@@ -19,6 +28,9 @@ from .board import Board
 from .errors import FirmwareError
 from .flash import Flash
 from .serial_line import SerialLine
+
+#: The signal that pulls the board's reset pin.
+RESET_SIGNAL = signal.SIGUSR1
 
 
 def build_parser(prog: str = "python -m firmware_model") -> argparse.ArgumentParser:
@@ -78,14 +90,29 @@ def main(argv: Sequence[str] | None = None, prog: str = "python -m firmware_mode
         print(f"error: cannot open port {args.port}: {_open_error(exc)}", file=sys.stderr)
         return 2
     stop: list[int] = []
+    reset: list[int] = []
+    wake_r, wake_w = os.pipe()
+    os.set_blocking(wake_r, False)
+    os.set_blocking(wake_w, False)
+    signal.set_wakeup_fd(wake_w)
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda signum, _frame: stop.append(signum))
+    # Installed before the first boot: a host that saw HELLO may pull the pin.
+    signal.signal(RESET_SIGNAL, lambda signum, _frame: reset.append(signum))
     size_before = os.path.getsize(args.flash) if os.path.isfile(args.flash) else None
+    line = SerialLine(port, wake_fd=wake_r)
     try:
-        board = Board(SerialLine(port), args.flash)
+        board = Board(line, args.flash)
         _say(f"serving port {args.port} with flash file {args.flash}{_flash_change(size_before)}; "
              "stop with Ctrl-C")
-        board.run(lambda: bool(stop))
+        while True:
+            board.run(lambda: bool(stop or reset))
+            if stop:
+                break
+            reset.clear()
+            board.flash.close()
+            board = Board(line, args.flash)  # power-on reset: everything read from flash again
+            _say(f"reset: booted again from flash file {args.flash}")
     except FirmwareError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -28,9 +28,12 @@ MAX_SPIN_BACKOFF = 256
 
 
 class SerialLine:
-    def __init__(self, port: Any, spin_s: float = SPIN_S) -> None:
+    def __init__(self, port: Any, spin_s: float = SPIN_S, wake_fd: int | None = None) -> None:
         self.port = port
         self.spin_s = spin_s
+        #: Readable when a signal came (``signal.set_wakeup_fd``): a wait ends at once then,
+        #: so a reset or a stop is served now, not after the wait's timeout.
+        self.wake_fd = wake_fd
         try:
             self._fd: int | None = port.fileno()
         except (AttributeError, OSError, ValueError):
@@ -62,8 +65,16 @@ class SerialLine:
                         self._backoff = 1
                         return True
                 self._skip, self._backoff = self._backoff, min(2 * self._backoff, MAX_SPIN_BACKOFF)
-            readable, _, _ = select.select(fds, [], [], timeout)
-            return bool(readable)
+            if self.wake_fd is None:
+                readable, _, _ = select.select(fds, [], [], timeout)
+                return bool(readable)
+            readable, _, _ = select.select([self._fd, self.wake_fd], [], [], timeout)
+            if self.wake_fd in readable:
+                try:
+                    os.read(self.wake_fd, 256)  # the signal numbers: their handlers already ran
+                except (BlockingIOError, InterruptedError):
+                    pass
+            return self._fd in readable
         deadline = time.monotonic() + timeout
         while not self.port.in_waiting:
             if time.monotonic() >= deadline:

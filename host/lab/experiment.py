@@ -7,6 +7,7 @@ base and the same JSON apart from the ``timing`` block.  Sweeps map it over seed
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import tempfile
@@ -39,7 +40,8 @@ from sim.evaluation import OFF_LINE_WIDTHS, V1, V2, evaluation_starts
 from host.errors import LinkError, UsageError
 from host.lab.evaluation import evaluate_controller, evaluation_block, teacher_seconds, time_limit_s, verdicts
 from host.lab.presets import DEFAULT, Variant, parse_variant, variant_of_bits
-from host.lab.starts import TickCallback, controller_of, run_starts, start_jobs, start_seeds
+from host.lab.starts import StartRobots, TickCallback, controller_of, run_starts, side_by_side, start_jobs, \
+    start_seeds
 from host.runtime import flasher
 from host.runtime.firmware_process import STARTED_HERE, firmware_link
 from host.runtime.kb_tools import kb_json
@@ -258,16 +260,19 @@ def evaluate_on_one_robot(session: Session, config: FirmwareConfig, seeds: Seque
 
 def evaluate(session: Session, where: str, flash: str | None, workdir: Path, config: FirmwareConfig, kb: KbSnapshot,
              config_crc: int, seed: int, world_config: WorldConfig, on_tick: TickCallback | None = None,
-             attach: Callable[[Link], None] | None = None) -> tuple[dict[str, Any], LinkStats]:
+             attach: Callable[[Link], None] | None = None,
+             robots: StartRobots | None = None) -> tuple[dict[str, Any], LinkStats]:
     """The ``evaluation`` block and the counters of the links it used: each start on a
-    robot booted from a copy of ``flash`` (:mod:`host.lab.starts`) where the firmware
-    is started here, or, on a user's port, on that one robot."""
+    robot booted from a copy of ``flash`` (:mod:`host.lab.starts`; on ``robots`` when
+    they were started ahead) where the firmware is started here, or, on a user's port,
+    on that one robot."""
     seeds = start_seeds(seed, session.track)
     if where not in STARTED_HERE or flash is None:
         evaluation, stats = evaluate_on_one_robot(session, config, seeds, on_tick), LinkStats()
     else:
-        jobs = start_jobs(where, Path(flash), workdir, session.track, world_config, config, kb, config_crc, seeds)
-        starts, stats = run_starts(jobs, on_tick, attach)
+        jobs = start_jobs(where, Path(flash), workdir, session.track, world_config, config, kb, config_crc, seeds,
+                          robots)
+        starts, stats = run_starts(jobs, on_tick, attach, robots)
         evaluation = evaluation_block(session.track, config, starts)
     return {**evaluation, "start_seeds": seeds}, stats
 
@@ -318,6 +323,15 @@ def firmware_json(hello: Hello, status: Telemetry, session: Session) -> dict[str
     }
 
 
+def start_robots_ahead(where: str, workdir: Path, track: Track, watched: bool) -> StartRobots | None:
+    """The robots of the evaluation's starts, spawned now so that their start-up overlaps
+    training (:mod:`host.lab.starts`): for the firmware model as its own process, when
+    the starts run side by side; else None (they are booted when their start comes)."""
+    if where != "subprocess" or not side_by_side(where, len(evaluation_starts(track)), watched):
+        return None
+    return StartRobots(workdir, len(evaluation_starts(track)))
+
+
 def run_experiment(spec: RunSpec, where: str = "subprocess", flash: str | None = None,
                    on_tick: TickCallback | None = None, world_config: WorldConfig = WorldConfig(),
                    attach: Callable[[Link], None] | None = None,
@@ -334,35 +348,38 @@ def run_experiment(spec: RunSpec, where: str = "subprocess", flash: str | None =
     config = spec.firmware_config()
     track = spec.load_track()
     wall0 = time.perf_counter()
-    with tempfile.TemporaryDirectory(prefix="djsm-") as tmp:
+    with tempfile.TemporaryDirectory(prefix="djsm-") as tmp, contextlib.ExitStack() as stack:
         # Started here, the trained robot's flash is what each evaluation start boots from.
         flash = flash or (str(Path(tmp) / "robot.flash") if where in STARTED_HERE else None)
-        with firmware_link(where, flash, attach, avr_stats) as link:
-            if before_upload is not None:
-                before_upload(link)
-            hello = flasher.upload(link, config)
-            link.command(KbClear())
-            world = LineWorld(track, world_config)
-            session = Session(link, world, track)
-            # A firmware that reboots mid-run gets this config checked and this base back.
-            session.config_crc = hello.config_crc
-            session.follow_kb(KbSnapshot())
-            wall_train = time.perf_counter()
-            training = train(session, spec, on_tick)
-            session.set_mode(Mode.IDLE)
-            kb = session.read_kb()
-            if where in STARTED_HERE:
-                link.command(KbSave())  # what was learned, in the flash the starts boot from
-            wall_eval = time.perf_counter()
-            evaluation, eval_link = evaluate(session, where, flash, Path(tmp),
-                                             config, kb, hello.config_crc, spec.seed, world_config, on_tick, attach)
-            match = teacher_match(session, session.world.t_ms, training.get("teacher_states", ())) \
-                if spec.mode == "teacher" else None
-            wall_end = time.perf_counter()
-            session.set_mode(Mode.IDLE)
-            status = session.status()
-            link.drain()
-            link_stats = LinkStats.total((link.stats, eval_link)).as_json()
+        link = stack.enter_context(firmware_link(where, flash, attach, avr_stats))
+        if before_upload is not None:
+            before_upload(link)
+        hello = flasher.upload(link, config)
+        link.command(KbClear())
+        robots = start_robots_ahead(where, Path(tmp), track, on_tick is not None or attach is not None)
+        if robots is not None:
+            stack.enter_context(robots)
+        world = LineWorld(track, world_config)
+        session = Session(link, world, track)
+        # A firmware that reboots mid-run gets this config checked and this base back.
+        session.config_crc = hello.config_crc
+        session.follow_kb(KbSnapshot())
+        wall_train = time.perf_counter()
+        training = train(session, spec, on_tick)
+        session.set_mode(Mode.IDLE)
+        kb = session.read_kb()
+        if where in STARTED_HERE:
+            link.command(KbSave())  # what was learned, in the flash the starts boot from
+        wall_eval = time.perf_counter()
+        evaluation, eval_link = evaluate(session, where, flash, Path(tmp), config, kb, hello.config_crc,
+                                         spec.seed, world_config, on_tick, attach, robots)
+        match = teacher_match(session, session.world.t_ms, training.get("teacher_states", ())) \
+            if spec.mode == "teacher" else None
+        wall_end = time.perf_counter()
+        session.set_mode(Mode.IDLE)
+        status = session.status()
+        link.drain()
+        link_stats = LinkStats.total((link.stats, eval_link)).as_json()
     c = session.counters
     training.update({
         "examples_pos": len(kb.examples_pos),

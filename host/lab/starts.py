@@ -5,28 +5,47 @@ starts of DESIGN section 5 then runs on a fresh robot booted from a copy of that
 with its sensors' noise seeded from the run's seed and the start's index.  That is
 what a lab with four robots flashed from one image would do, and it makes every start
 a function of its own inputs alone: the starts may run one after the other or side
-by side on the cores, and the run's JSON is the same either way.
+by side, and the run's JSON is the same either way.
 
 ================  ==========================================================
 where             how the starts run
 ================  ==========================================================
-``subprocess``,   side by side, a worker process per core, each start with a
-``avr``           firmware process of its own, unless something watches every
-                  tick (a log, a dashboard): then one after the other here
+``subprocess``,   side by side: each start's host side in a thread of this
+``avr``           process, each with a firmware process of its own, unless
+                  something watches every tick (a log, a dashboard): then one
+                  after the other here
 ``inprocess``     one after the other, each on its own in-process board (a
                   sweep already keeps every core busy)
 a device / URL    one robot: the starts one after the other on it, put into
                   work mode before each (its state goes on from start to start)
 ================  ==========================================================
+
+Side by side, the starts' host sides share this process.  A start is a lockstep loop
+that waits on its firmware for most of each tick, and the wait releases the GIL: while
+one start's firmware answers, another start's host steps its world, so one core of
+host work keeps the firmware processes on the others busy.  Worker processes would buy
+nothing more on this loop (each pair of processes in lockstep keeps about one core
+busy between them) and cost their start-up; threads share the caches already warm
+here (the teacher's laps, the track's coverage map).  The pty does not spin for them:
+a spinning wait would hold the GIL that the other starts need.
+
+For ``subprocess`` a run starts the robots of its starts ahead (:class:`StartRobots`):
+their processes are spawned while training runs, so their imports and first boot
+overlap it, and once the trained flash is saved each is flashed as a real board is:
+its EEPROM file written with a copy of the image while it sits idle, then its reset
+pin pulled (:meth:`~host.runtime.firmware_process.FirmwareProcess.reset`), so it
+boots from that image exactly as a robot started on it would.  Each start's link is
+the one of that boot: its counters are those of a robot started on the copy.
 """
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import dataclasses
-import os
 import shutil
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from types import TracebackType
 from typing import Any
 
 from protocol import Drive, FirmwareConfig, Mode, Source
@@ -34,11 +53,9 @@ from sim import LineWorld, Observation, Track, WorldConfig
 from sim.evaluation import evaluation_starts
 
 from host.lab.evaluation import JudgedController, judge_one
-from host.lab.pool import map_ordered
-from host.runtime.firmware_process import firmware_link
+from host.runtime.firmware_process import FirmwareProcess, firmware_link
 from host.runtime.link import Link, LinkStats
 from host.runtime.session import KbSnapshot, Session
-from host.runtime.transports import pty
 
 #: What watches every control tick of a run: (phase, session, observation, drive).
 TickCallback = Callable[[str, Session, Observation, Drive], None]
@@ -80,55 +97,111 @@ def controller_of(session: Session, on_tick: TickCallback | None = None) -> Judg
 
 
 def run_start(job: StartJob, on_tick: TickCallback | None = None,
-              attach: Callable[[Link], None] | None = None) -> dict[str, Any]:
-    """Boot a robot from ``job.flash``, judge the start, and return its JSON and the
-    counters of its link (``{"start": ..., "link": ...}``)."""
-    with firmware_link(job.where, job.flash, attach) as link:
-        world = LineWorld(job.track, job.world_config)
-        session = Session(link, world, job.track)
-        session.config_crc = job.config_crc
-        session.follow_kb(job.kb)
-        session.set_mode(Mode.WORK)
-        pose = evaluation_starts(job.track)[job.index]
-        start = judge_one(world, job.config, controller_of(session, on_tick), pose, seed=job.seed)
-        session.set_mode(Mode.IDLE)
-        link.drain()
-        return {"start": start, "link": link.stats.as_json()}
+              attach: Callable[[Link], None] | None = None, link: Link | None = None,
+              spin_s: float | None = None) -> dict[str, Any]:
+    """Boot a robot from ``job.flash`` (or take ``link``, a robot already booted from
+    it), judge the start, and return its JSON and the counters of its link
+    (``{"start": ..., "link": ...}``).  ``spin_s`` as for :func:`firmware_link`."""
+    if link is not None:
+        return _judge_start(job, link, on_tick)
+    with firmware_link(job.where, job.flash, attach, spin_s=spin_s) as booted:
+        return _judge_start(job, booted, on_tick)
 
 
-def _run_start_beside_others(job: StartJob) -> dict[str, Any]:
-    """:func:`run_start` in a worker process whose siblings run starts too: its pty
-    waits in ``select`` without spinning first (on 2 cores, hosts that spin side by
-    side take the cores their firmware processes need: a default run over the pty took
-    about twice as long, `djsm bench`'s ``run_wall_s``)."""
-    pty.SPIN_S = 0.0  # this worker process's own setting
-    return run_start(job)
+def _judge_start(job: StartJob, link: Link, on_tick: TickCallback | None) -> dict[str, Any]:
+    world = LineWorld(job.track, job.world_config)
+    session = Session(link, world, job.track)
+    session.config_crc = job.config_crc
+    session.follow_kb(job.kb)
+    session.set_mode(Mode.WORK)
+    pose = evaluation_starts(job.track)[job.index]
+    start = judge_one(world, job.config, controller_of(session, on_tick), pose, seed=job.seed)
+    session.set_mode(Mode.IDLE)
+    link.drain()
+    return {"start": start, "link": link.stats.as_json()}
+
+
+def start_flash(workdir: Path, index: int) -> Path:
+    """Where start ``index`` (from 0) keeps its robot's flash file in ``workdir``."""
+    return workdir / f"start-{index + 1}.flash"
+
+
+class StartRobots:
+    """The firmware model processes of a run's starts, spawned ahead of the evaluation.
+
+    Spawned at construction, not waited for; :func:`start_jobs` waits for their first
+    boot before it writes their flash files, and :func:`run_starts` resets them into
+    the trained image.  A ``with`` block (or :meth:`close`) stops them all."""
+
+    def __init__(self, workdir: Path, count: int) -> None:
+        self.procs = [FirmwareProcess(start_flash(workdir, i), spin_s=0.0) for i in range(count)]
+        try:
+            for proc in self.procs:
+                proc.spawn()
+        except BaseException:
+            self.close()
+            raise
+
+    def booted(self) -> None:
+        """Wait for each robot's first boot (its factory flash formatted, its reset pin
+        watched): from then on its flash file may be written."""
+        for proc in self.procs:
+            if proc.hello is None:
+                proc.boot()
+
+    def reset(self) -> list[Link]:
+        """Pull every robot's reset pin: the links of their new boots, in start order."""
+        self.booted()
+        return [proc.reset() for proc in self.procs]
+
+    def close(self) -> None:
+        for proc in self.procs:
+            proc.terminate()  # all asked first: they wind down side by side
+        for proc in self.procs:
+            proc.stop()
+
+    def __enter__(self) -> "StartRobots":
+        return self
+
+    def __exit__(self, t: type[BaseException] | None, e: BaseException | None, tb: TracebackType | None) -> None:
+        self.close()
+
+
+def side_by_side(where: str, starts: int, watched: bool) -> bool:
+    """Whether the starts of a run on ``where`` run side by side (see the module's table)."""
+    return starts > 1 and where in SIDE_BY_SIDE and not watched
 
 
 def start_jobs(where: str, flash: Path, workdir: Path, track: Track, world_config: WorldConfig,
-               config: FirmwareConfig, kb: KbSnapshot, config_crc: int, seeds: Sequence[int]) -> list[StartJob]:
+               config: FirmwareConfig, kb: KbSnapshot, config_crc: int, seeds: Sequence[int],
+               robots: StartRobots | None = None) -> list[StartJob]:
     """A job per start (``seeds``: their sensor-noise seeds), each with its own copy of
-    the trained robot's ``flash`` in ``workdir``."""
+    the trained robot's ``flash`` in ``workdir`` (for ``robots`` started ahead, the
+    files they boot from)."""
+    if robots is not None:
+        robots.booted()  # a robot's first boot writes its file: the copy must come after it
     jobs = []
     for index, seed in enumerate(seeds):
-        copy = workdir / f"start-{index + 1}.flash"
+        copy = start_flash(workdir, index)
         shutil.copyfile(flash, copy)
         jobs.append(StartJob(index, where, str(copy), track, world_config, config, kb, config_crc, seed))
     return jobs
 
 
 def run_starts(jobs: Sequence[StartJob], on_tick: TickCallback | None = None,
-               attach: Callable[[Link], None] | None = None) -> tuple[list[dict[str, Any]], LinkStats]:
+               attach: Callable[[Link], None] | None = None,
+               robots: StartRobots | None = None) -> tuple[list[dict[str, Any]], LinkStats]:
     """Every start's JSON in order, and the counters of all their links together.
 
     Side by side where the firmware is its own process and nothing watches the ticks
-    (the watchers live in this process); otherwise one after the other."""
+    (the watchers live in this process), on ``robots`` when they were started ahead;
+    otherwise one after the other."""
     watched = on_tick is not None or attach is not None
-    workers = min(len(jobs), os.cpu_count() or 1)
-    if workers > 1 and jobs[0].where in SIDE_BY_SIDE and not watched:
-        # A worker per core, not per start: each start is two processes in lockstep,
-        # and more of them than cores only queue for the CPU.
-        done = map_ordered(_run_start_beside_others, jobs, workers)
+    if side_by_side(jobs[0].where, len(jobs), watched):
+        links: list[Link | None] = list(robots.reset()) if robots is not None else [None] * len(jobs)
+        with cf.ThreadPoolExecutor(len(jobs), thread_name_prefix="start") as threads:
+            futures = [threads.submit(run_start, job, link=link, spin_s=0.0) for job, link in zip(jobs, links)]
+            done = [f.result() for f in futures]
     else:
         done = [run_start(job, on_tick, attach) for job in jobs]
     return [d["start"] for d in done], LinkStats.total(LinkStats(**d["link"]) for d in done)

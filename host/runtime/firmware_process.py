@@ -10,6 +10,7 @@ in-memory port.  :func:`firmware_link` picks one of them, or a user's device, by
 
 from __future__ import annotations
 
+import signal
 import subprocess
 import sys
 import tempfile
@@ -31,6 +32,9 @@ from host.runtime.transports.pty import PtyPort
 
 BOOT_TIMEOUT_S = 20.0
 
+#: The signal that pulls the firmware model's reset pin (``python -m firmware_model``).
+RESET_SIGNAL = signal.SIGUSR1
+
 #: The command line of a firmware process: (serial device, flash file) -> argv.
 Command = Callable[[str, str], list[str]]
 
@@ -50,14 +54,21 @@ def wait_hello(link: Link, timeout: float) -> Hello:
 
 class FirmwareProcess:
     """A firmware as a separate process on the slave side of a new pty: the model, or
-    whatever ``command`` starts on that device and flash file."""
+    whatever ``command`` starts on that device and flash file.
+
+    :meth:`start` is :meth:`spawn` and :meth:`boot` in one; apart, the process can be
+    started early and its boot waited for when it is needed (its Python imports then
+    run while the host does something else).  ``spin_s`` is the host pty's spin
+    (:class:`~host.runtime.transports.pty.PtyPort`; None: the module's default)."""
 
     def __init__(self, flash_path: str | Path, python: str = sys.executable,
-                 attach: Callable[[Link], None] | None = None, command: Command | None = None) -> None:
+                 attach: Callable[[Link], None] | None = None, command: Command | None = None,
+                 spin_s: float | None = None) -> None:
         self.flash_path = str(flash_path)
         self.attach = attach
         self.python = python
         self.command = command
+        self.spin_s = spin_s
         self.pty: PtyPort | None = None
         self.proc: subprocess.Popen[bytes] | None = None
         self.link: Link | None = None
@@ -66,10 +77,16 @@ class FirmwareProcess:
     def pty_device(self) -> str:
         """The slave side of this process's pty (made on first use)."""
         if self.pty is None:
-            self.pty = PtyPort()
+            self.pty = PtyPort(self.spin_s)
         return self.pty.device
 
     def start(self) -> Link:
+        """Start the process and wait for its HELLO: the link, which has seen it."""
+        self.spawn()
+        return self.boot()
+
+    def spawn(self) -> None:
+        """Start the process, not waiting for anything."""
         device = self.pty_device()
         try:
             if self.command is not None:
@@ -82,10 +99,15 @@ class FirmwareProcess:
             if isinstance(exc, FirmwareProcessError):
                 raise
             raise FirmwareProcessError(f"cannot start the firmware process: {exc}") from exc
-        assert self.pty is not None
+
+    def boot(self) -> Link:
+        """Wait for the HELLO of the boot under way: a new link, which has seen it (its
+        counters start there) and which ``attach`` saw before that frame."""
+        assert self.pty is not None and self.proc is not None, "spawn() first"
         self.link = Link(self.pty)
         if self.attach is not None:
             self.attach(self.link)
+        self.hello = None
         deadline = time.monotonic() + BOOT_TIMEOUT_S
         while self.hello is None:
             msg = self.link.wait_for(lambda m: isinstance(m, Hello), 0.2)
@@ -99,6 +121,24 @@ class FirmwareProcess:
                 self.stop()
                 raise FirmwareProcessError(f"the firmware sent no HELLO within {BOOT_TIMEOUT_S:g} s")
         return self.link
+
+    def reset(self) -> Link:
+        """Pull the reset pin of a model that has booted (its HELLO seen): it boots again
+        from what its flash file holds now.  The link of the new boot, as :meth:`boot`.
+
+        Only the firmware model has the pin; another ``command`` is refused."""
+        if self.command is not None:
+            raise FirmwareProcessError("only the firmware model has a reset pin (SIGUSR1)")
+        if self.proc is None or self.hello is None:
+            raise FirmwareProcessError("reset before the firmware had booted")
+        self.proc.send_signal(RESET_SIGNAL)
+        return self.boot()
+
+    def terminate(self) -> None:
+        """Ask the process to stop (SIGTERM), not waiting for it: :meth:`stop` then waits.
+        Stopping several, all are asked first, so that they wind down side by side."""
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.terminate()
 
     def stop(self) -> int | None:
         """Stop the process (SIGTERM, then SIGKILL) and close the pty; return its exit code."""
@@ -153,17 +193,18 @@ STARTED_HERE = ("subprocess", "inprocess", "avr")
 @contextmanager
 def firmware_link(where: str, flash: str | None = None,
                   attach: Callable[[Link], None] | None = None,
-                  avr_stats: str | None = None) -> Iterator[Link]:
+                  avr_stats: str | None = None, spin_s: float | None = None) -> Iterator[Link]:
     """``subprocess`` (the model as its own process on a new pty), ``inprocess``,
     ``avr`` (the C firmware in simavr on a new pty), or a device/URL.
 
     ``attach`` sees the link before its first frame (observers such as a log);
-    ``avr_stats`` is where the AVR's host program writes its cycle figures."""
+    ``avr_stats`` is where the AVR's host program writes its cycle figures; ``spin_s``
+    the spin of a new pty (:class:`FirmwareProcess`)."""
     with tempfile.TemporaryDirectory(prefix="djsm-") as tmp:
         flash_path = flash or str(Path(tmp) / "robot.flash")
         if where in ("subprocess", "avr"):
             command = (lambda device, path: avr.command(device, path, stats=avr_stats)) if where == "avr" else None
-            with FirmwareProcess(flash_path, attach=attach, command=command) as link:
+            with FirmwareProcess(flash_path, attach=attach, command=command, spin_s=spin_s) as link:
                 yield link
         elif where == "inprocess":
             with InProcessFirmware(flash_path, attach=attach) as link:
