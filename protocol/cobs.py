@@ -15,6 +15,12 @@ def encoded_size(n: int) -> int:
     return n + n // 254 + 1
 
 
+#: Each code byte as a bytes object of its own (a block's code, for joining).
+_CODE = tuple(bytes((i,)) for i in range(256))
+#: Data shorter than this has no block of 254 non-zero bytes: one block per zero.
+_SHORT = 254
+
+
 def encode(data: bytes | bytearray) -> bytes:
     """COBS-encode ``data``; the result contains no 0x00.
 
@@ -24,6 +30,14 @@ def encode(data: bytes | bytearray) -> bytes:
     no empty trailing block follows (``01..FE`` encodes as ``FF 01..FE``, not
     ``FF 01..FE 01``).  The decoder accepts both forms.
     """
+    if len(data) < _SHORT:
+        # Every frame of the control tick: each run between zeros is one block, its code
+        # its length + 1 (the split and join run in C; the same bytes as the loop below).
+        out_short: list[bytes] = []
+        for part in bytes(data).split(b"\x00"):
+            out_short.append(_CODE[len(part) + 1])
+            out_short.append(part)
+        return b"".join(out_short)
     out = bytearray()
     start = 0
     n = len(data)

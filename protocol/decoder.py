@@ -60,15 +60,45 @@ class FrameDecoder:
         n = len(data)
         while start < n:
             zero = data.find(0, start)
-            end = n if zero < 0 else zero
-            self._append(data, start, end)
             if zero < 0:
+                self._append(data, start, n)
                 break
-            frame = self._finish()
+            if self._len or self._overflow_bytes or not 0 < zero - start <= MAX_ENCODED_SIZE:
+                self._append(data, start, zero)
+                frame = self._finish()
+            else:
+                frame = self._whole(data, start, zero)
             if frame is not None:
                 frames.append(frame)
             start = zero + 1
         return frames
+
+    def _whole(self, data: bytes | bytearray, start: int, end: int) -> Frame | None:
+        """A frame that arrived whole within one chunk (``data[start:end]``, its
+        delimiter at ``end``): decoded straight from the chunk, with the checks and
+        counters of :meth:`_finish`.  In lockstep every frame arrives so; the buffer
+        holds a frame only while its bytes are split across reads."""
+        blocks = []
+        i = start
+        while i < end:
+            code = data[i]  # never 0: the chunk is cut at the zeros
+            stop = i + code
+            if stop > end:
+                self._drop("bad_cobs", end - start)
+                return None
+            if code == 0xFF:
+                # A block of 254 non-zero bytes, with no zero after it: the general path.
+                self._append(data, start, end)
+                return self._finish()
+            blocks.append(data[i + 1 : stop])
+            i = stop
+        try:
+            frame = parse_body(b"\x00".join(blocks))
+        except FrameError as exc:
+            self._drop(exc.cause or "bad_cobs", end - start)
+            return None
+        self.stats.frames += 1
+        return frame
 
     def _append(self, data: bytes | bytearray, start: int, end: int) -> None:
         count = end - start

@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import operator
 import struct
+from collections.abc import Callable
 from typing import Any, ClassVar, TypeVar
 
 import construct as cs
@@ -64,14 +66,71 @@ def _fixed_layout(fields: tuple[Any, ...]) -> tuple[struct.Struct, tuple[int, ..
     return struct.Struct(fmt), tuple(counts)
 
 
+def _flat_of(names: tuple[str, ...], counts: tuple[int, ...]) -> Callable[[Any], tuple[Any, ...]]:
+    """The values of a fixed layout's fields in wire order, one per struct item: the
+    fields themselves when all are scalars (one attrgetter), else arrays spread out."""
+    if len(names) > 1:
+        get: Callable[[Any], tuple[Any, ...]] = operator.attrgetter(*names)
+    else:
+        get = lambda msg: tuple(getattr(msg, name) for name in names)  # noqa: E731 (one field, or none)
+    if all(count == 1 for count in counts):
+        return get
+
+    def flat(msg: Any) -> tuple[Any, ...]:
+        out: list[Any] = []
+        for value, count in zip(get(msg), counts):
+            if count == 1:
+                out.append(value)
+            else:
+                out.extend(value)
+        return tuple(out)
+
+    return flat
+
+
+def _args_of(counts: tuple[int, ...]) -> Callable[[tuple[Any, ...]], tuple[Any, ...]] | None:
+    """The constructor's arguments from a fixed layout's unpacked items: None when they
+    are the items themselves (all scalars), else a function that gathers the arrays."""
+    if all(count == 1 for count in counts):
+        return None
+    spans, i = [], 0
+    for count in counts:
+        spans.append((i, count))
+        i += count
+
+    def args(flat: tuple[Any, ...]) -> tuple[Any, ...]:
+        return tuple(flat[i] if count == 1 else flat[i : i + count] for i, count in spans)
+
+    return args
+
+
+class _Compiled:
+    """A message class's compiled construct parser, made on first use: compiling every
+    declaration costs a process tens of milliseconds at import (a firmware process is
+    started per robot), and the messages of the control tick never need it."""
+
+    def __init__(self, declared: cs.Construct) -> None:
+        self.declared = declared
+
+    def __get__(self, obj: object, cls: type) -> cs.Construct:
+        compiled = self.declared.compile()
+        setattr(cls, "STRUCT", compiled)  # from now on a plain class attribute
+        return compiled
+
+
 def _register(type_code: MsgType, *fields: Any) -> Any:
     declared = cs.Struct(*fields, cs.Terminated)
 
     def wrap(cls: type[M]) -> type[M]:
         cls.TYPE = type_code
-        cls.STRUCT = declared.compile()
+        setattr(cls, "STRUCT", _Compiled(declared))
         cls._FIELDS = tuple(f.name for f in dataclasses.fields(cls))  # type: ignore[attr-defined]
-        cls._FIXED = _fixed_layout(fields)  # type: ignore[attr-defined]
+        fixed = _fixed_layout(fields)
+        cls._FIXED = fixed  # type: ignore[attr-defined]
+        if fixed is not None:
+            # The per-tick messages' paths, derived once from the declaration.
+            cls._FLAT = staticmethod(_flat_of(cls._FIELDS, fixed[1]))  # type: ignore[attr-defined]
+            cls._ARGS = staticmethod(gather) if (gather := _args_of(fixed[1])) else None  # type: ignore[attr-defined]
         _CATALOGUE[type_code] = cls
         return cls
 
@@ -84,14 +143,20 @@ def _range(name: str, value: int, lo: int, hi: int) -> None:
 
 
 def _check_adc(adc: tuple[int, ...]) -> None:
-    for k, v in enumerate(adc, start=1):
-        _range(f"adc[{k}]", v, 0, ADC_MAX)
+    for v in adc:
+        if not 0 <= v <= ADC_MAX:  # every tick passes here: the message is made only for a fault
+            for k, value in enumerate(adc, start=1):
+                _range(f"adc[{k}]", value, 0, ADC_MAX)
 
 
 @functools.cache
 def _values(enum: type) -> frozenset[int]:
     # A set lookup: calling the enum costs more than the rest of a DRIVE's encoding.
     return frozenset(m.value for m in enum)  # type: ignore[attr-defined]
+
+
+_ACTIONS = frozenset(int(a) for a in Action)
+_SOURCES = frozenset(int(v) for v in Source)
 
 
 def _enum(name: str, value: int, enum: type) -> None:
@@ -171,6 +236,9 @@ class Drive(Message):
     source: int
 
     def check(self) -> None:
+        if (self.action in _ACTIONS and self.source in _SOURCES and -PWM_MAX <= self.pwm_left <= PWM_MAX
+                and -PWM_MAX <= self.pwm_right <= PWM_MAX):
+            return  # every tick passes here: the checks that name the fault only for one
         _enum("action", self.action, Action)
         _range("pwm_left", self.pwm_left, -PWM_MAX, PWM_MAX)
         _range("pwm_right", self.pwm_right, -PWM_MAX, PWM_MAX)
@@ -422,17 +490,11 @@ def encode_payload(msg: Message) -> bytes:
     msg.check()
     fixed = msg._FIXED  # type: ignore[attr-defined]
     if fixed is not None:
-        flat: list[int] = []
-        for name, count in zip(msg._FIELDS, fixed[1]):  # type: ignore[attr-defined]
-            v = getattr(msg, name)
-            if count == 1:
-                flat.append(v)
-            else:
-                flat.extend(v)
+        flat = msg._FLAT(msg)  # type: ignore[attr-defined]
         try:
             return fixed[0].pack(*flat)
         except struct.error as exc:
-            raise MessageError(f"{msg.name}: cannot encode {flat}: {exc}", NackCode.OUT_OF_RANGE) from exc
+            raise MessageError(f"{msg.name}: cannot encode {list(flat)}: {exc}", NackCode.OUT_OF_RANGE) from exc
     values = {name: getattr(msg, name) for name in msg._FIELDS}  # type: ignore[attr-defined]
     try:
         return msg.STRUCT.build(values)
@@ -453,11 +515,8 @@ def decode_payload(type_code: int, payload: bytes) -> Message:
                 NackCode.BAD_LENGTH,
             )
         flat = layout.unpack(payload)
-        args, i = [], 0
-        for count in counts:
-            args.append(flat[i] if count == 1 else flat[i : i + count])
-            i += count
-        msg = cls(*args)
+        gather = cls._ARGS  # type: ignore[attr-defined]
+        msg = cls(*(flat if gather is None else gather(flat)))
         msg.check()
         return msg
     try:
