@@ -27,7 +27,7 @@ from . import memory_map as mm
 from .board import Board
 from .errors import FirmwareError
 from .flash import Flash
-from .serial_line import SerialLine
+from .serial_line import SPIN_S, SerialLine
 
 #: The signal that pulls the board's reset pin.
 RESET_SIGNAL = signal.SIGUSR1
@@ -38,6 +38,9 @@ def build_parser(prog: str = "python -m firmware_model") -> argparse.ArgumentPar
     p.add_argument("--port", help="serial device path or pyserial URL (e.g. /dev/pts/3, loop://)")
     p.add_argument("--flash", default="robot.flash", help="the EEPROM file (created with defaults if missing)")
     p.add_argument("--baud", type=int, default=115200, help="baud rate of a real UART (default 115200)")
+    p.add_argument("--spin-us", type=int, default=round(SPIN_S * 1e6), metavar="US",
+                   help="how long the superloop polls the port before it sleeps, microseconds "
+                        f"(default {round(SPIN_S * 1e6)}; 0 where several boards share few cores)")
     p.add_argument("--memory-map", action="store_true", help="print the memory map and exit")
     return p
 
@@ -100,7 +103,7 @@ def main(argv: Sequence[str] | None = None, prog: str = "python -m firmware_mode
     # Installed before the first boot: a host that saw HELLO may pull the pin.
     signal.signal(RESET_SIGNAL, lambda signum, _frame: reset.append(signum))
     size_before = os.path.getsize(args.flash) if os.path.isfile(args.flash) else None
-    line = SerialLine(port, wake_fd=wake_r)
+    line = SerialLine(port, spin_s=max(args.spin_us, 0) / 1e6, wake_fd=wake_r)
     try:
         board = Board(line, args.flash)
         _say(f"serving port {args.port} with flash file {args.flash}{_flash_change(size_before)}; "

@@ -26,8 +26,9 @@ one start's firmware answers, another start's host steps its world, so one core 
 host work keeps the firmware processes on the others busy.  Worker processes would buy
 nothing more on this loop (each pair of processes in lockstep keeps about one core
 busy between them) and cost their start-up; threads share the caches already warm
-here (the teacher's laps, the track's coverage map).  The pty does not spin for them:
-a spinning wait would hold the GIL that the other starts need.
+here (the teacher's laps, the track's coverage map).  Neither end of their ptys spins:
+on the host a spinning wait would hold the GIL that the other starts need, and four
+boards spinning between their ticks would take the cores from the host's work.
 
 For ``subprocess`` a run starts the robots of its starts ahead (:class:`StartRobots`):
 their processes are spawned while training runs, so their imports and first boot
@@ -134,7 +135,8 @@ class StartRobots:
     the trained image.  A ``with`` block (or :meth:`close`) stops them all."""
 
     def __init__(self, workdir: Path, count: int) -> None:
-        self.procs = [FirmwareProcess(start_flash(workdir, i), spin_s=0.0) for i in range(count)]
+        # Neither end spins: several boards and the host's threads share the cores.
+        self.procs = [FirmwareProcess(start_flash(workdir, i), spin_s=0.0, spin_us=0) for i in range(count)]
         try:
             for proc in self.procs:
                 proc.spawn()

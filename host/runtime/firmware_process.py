@@ -39,9 +39,11 @@ RESET_SIGNAL = signal.SIGUSR1
 Command = Callable[[str, str], list[str]]
 
 
-def model_command(device: str, flash: str, python: str = sys.executable) -> list[str]:
-    """``python -m firmware_model``: the firmware model as its own process."""
-    return [python, "-m", "firmware_model", "--port", device, "--flash", flash]
+def model_command(device: str, flash: str, python: str = sys.executable, spin_us: int | None = None) -> list[str]:
+    """``python -m firmware_model``: the firmware model as its own process (``spin_us``:
+    its ``--spin-us``, None for its default)."""
+    spin = [] if spin_us is None else ["--spin-us", str(spin_us)]
+    return [python, "-m", "firmware_model", "--port", device, "--flash", flash, *spin]
 
 
 def wait_hello(link: Link, timeout: float) -> Hello:
@@ -59,16 +61,18 @@ class FirmwareProcess:
     :meth:`start` is :meth:`spawn` and :meth:`boot` in one; apart, the process can be
     started early and its boot waited for when it is needed (its Python imports then
     run while the host does something else).  ``spin_s`` is the host pty's spin
-    (:class:`~host.runtime.transports.pty.PtyPort`; None: the module's default)."""
+    (:class:`~host.runtime.transports.pty.PtyPort`; None: the module's default), and
+    ``spin_us`` the model's (its ``--spin-us``; None: its default)."""
 
     def __init__(self, flash_path: str | Path, python: str = sys.executable,
                  attach: Callable[[Link], None] | None = None, command: Command | None = None,
-                 spin_s: float | None = None) -> None:
+                 spin_s: float | None = None, spin_us: int | None = None) -> None:
         self.flash_path = str(flash_path)
         self.attach = attach
         self.python = python
         self.command = command
         self.spin_s = spin_s
+        self.spin_us = spin_us
         self.pty: PtyPort | None = None
         self.proc: subprocess.Popen[bytes] | None = None
         self.link: Link | None = None
@@ -92,7 +96,7 @@ class FirmwareProcess:
             if self.command is not None:
                 cmd = self.command(device, self.flash_path)
             else:
-                cmd = model_command(device, self.flash_path, self.python)
+                cmd = model_command(device, self.flash_path, self.python, self.spin_us)
             self.proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stderr=subprocess.PIPE)
         except (OSError, FirmwareProcessError) as exc:
             self.stop()

@@ -8,6 +8,7 @@ the two backoffs by hand, without timing anything.
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 from firmware_model.serial_line import MAX_SPIN_BACKOFF, SerialLine
 from host.runtime.transports.pty import MAX_SPIN_BACKOFF as HOST_MAX, PtyPort, SpinBackoff
@@ -74,3 +75,13 @@ def test_the_firmware_line_backs_off_the_same_way() -> None:
     finally:
         os.close(r)
         os.close(w)
+
+
+def test_the_model_can_be_started_not_spinning(tmp_path: Path) -> None:
+    from host.runtime.firmware_process import FirmwareProcess, model_command
+    from protocol import Ping, Pong
+
+    assert model_command("/dev/x", "f.flash", "python", spin_us=0)[-2:] == ["--spin-us", "0"]
+    assert "--spin-us" not in model_command("/dev/x", "f.flash", "python")
+    with FirmwareProcess(tmp_path / "robot.flash", spin_s=0.0, spin_us=0) as link:
+        assert link.ask(Ping(5), Pong) == Pong(5)
