@@ -142,10 +142,19 @@ class Board:
         """Superloop passes until the port is drained; returns the number of frames handled."""
         handled = 0
         uart = self.uart
-        while uart.service_rx():
+        while True:
+            room = uart.rx_room
+            got = uart.service_rx()
+            if not got:
+                break
             for frame in self.decoder.feed(uart.take_rx()):
                 self.dispatch(frame)
                 handled += 1
+            if got < room:
+                # The line gave less than the ring could take: it had no more just now.
+                # Asking again would be one more read that finds nothing (a failed system
+                # call on a pty) on every tick; what comes later wakes the next wait.
+                break
         uart.flush_tx()
         return handled
 

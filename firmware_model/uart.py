@@ -39,6 +39,11 @@ class Uart:
         self.bytes_rx = 0
         self.bytes_tx = 0
 
+    @property
+    def rx_room(self) -> int:
+        """Bytes the RX ring can take now."""
+        return mm.UART_RX_RING - self._rx_len
+
     def service_rx(self) -> int:
         """Pull pending bytes into the ring, as many as it has room for; return the count."""
         data = self.port.read_some(mm.UART_RX_RING - self._rx_len)

@@ -18,6 +18,12 @@ import pymunk
 from sim.config import WorldConfig
 from sim.errors import PoseError
 
+# The setters of the control body's velocities, called as themselves: assigning the
+# attribute goes through pymunk's typing mixin's ``__setattr__`` first, two Python calls
+# more on each of the four assignments of every control step.
+_SET_VELOCITY = pymunk.Body.velocity.fset
+_SET_ANGULAR_VELOCITY = pymunk.Body.angular_velocity.fset
+
 # pymunk's defaults assume pixel units; in metres a 0.1 slop would allow 10 cm overlap.
 _COLLISION_SLOP_M = 0.0005
 _WALL_RADIUS_M = 0.01
@@ -116,8 +122,9 @@ class RobotPhysics:
         chassis = self._chassis
         v = 0.5 * (left_mps + right_mps)
         heading = chassis.angle
-        self._control.velocity = (v * math.cos(heading), v * math.sin(heading))
-        self._control.angular_velocity = (right_mps - left_mps) / self._config.wheel_base_m
+        control = self._control
+        _SET_VELOCITY(control, (v * math.cos(heading), v * math.sin(heading)))
+        _SET_ANGULAR_VELOCITY(control, (right_mps - left_mps) / self._config.wheel_base_m)
 
     def step(self, substep_s: float) -> None:
         self._space.step(substep_s)

@@ -164,6 +164,26 @@ class LineSensorArray:
                 out.append(0.0)
         return tuple(out)
 
+    def _coverage(self, x: float, y: float, theta: float) -> list[float]:
+        """:meth:`coverage` as a list, the positions computed in line (the same
+        arithmetic, term for term, as :meth:`positions`): it runs on every step."""
+        cells = self._cells
+        inv = self._inv_cell
+        x0 = self._map.x0
+        y0 = self._map.y0
+        rows = self._rows
+        cols = self._cols
+        c = math.cos(theta)
+        s = math.sin(theta)
+        fx = x + c * self._forward
+        fy = y + s * self._forward
+        out = []
+        for lat in self._lateral:
+            col = math.floor((fx - s * lat - x0) * inv)
+            row = math.floor((fy + c * lat - y0) * inv)
+            out.append(cells.item(row, col) if 0 <= row < rows and 0 <= col < cols else 0.0)
+        return out
+
     def read(self, x: float, y: float, theta: float) -> tuple[int, int, int, int]:
         """ADC counts (0..1023, higher = darker) of the four sensors, sensor 1 first."""
         if self._next + 4 > len(self._noise):
@@ -174,7 +194,7 @@ class LineSensorArray:
         noise = self._noise
         white = self._white
         span = self._span
-        a, b, c, d = self.coverage(x, y, theta)
+        a, b, c, d = self._coverage(x, y, theta)
         return (
             min(max(round(white + a * span + noise[k]), 0), ADC_MAX),
             min(max(round(white + b * span + noise[k + 1]), 0), ADC_MAX),
