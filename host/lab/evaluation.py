@@ -20,7 +20,7 @@ from typing import Any
 from protocol import FirmwareConfig
 from sim import LineWorld, Observation, Track
 from sim.track import Pose
-from sim.evaluation import (V1, V2, Criteria, StartJudge, evaluation_starts, judge_start, result_of,
+from sim.evaluation import (V1, V2, Criteria, StartJudge, evaluation_starts, result_of,
                             teacher_two_lap_seconds)
 
 #: A start passes condition 3 when at least this share of its ticks the knowledge base drove.
@@ -53,39 +53,69 @@ def time_limit_s(track: Track, config: FirmwareConfig, criteria: Criteria = V2) 
     return criteria.time_limit_factor * teacher_seconds(track, config, criteria)
 
 
+class StartInProgress:
+    """One start of DESIGN section 5 under both definitions, driven a tick at a time:
+    what :func:`sim.evaluation.judge_start` does in one loop, with the loop left to the
+    caller, so that one host can drive several starts in step (host.lab.starts).
+
+    Made, the world is at the start pose (``seed`` reseeds its sensor noise; None: the
+    stream goes on); while not ``done``, the caller asks its controller for
+    ``observation`` and hands the answer to :meth:`advance`; then :meth:`result`."""
+
+    def __init__(self, world: LineWorld, config: FirmwareConfig, pose: Pose, seed: int | None = None) -> None:
+        track = world.track
+        limit, limit_v1 = time_limit_s(track, config, V2), time_limit_s(track, config, V1)
+        self.limit = limit
+        self.world = world
+        self.judge = StartJudge(track, limit, on_line_progress=V2.on_line_progress)
+        self.judge_v1 = StartJudge(track, limit_v1, on_line_progress=V1.on_line_progress)
+        self.ticks = 0  # ticks of the start under V2
+        self.learned = 0  # ... of them the knowledge base drove
+        self.observation = world.reset(seed=seed, pose=pose)
+        self.judge.update(self.observation)
+        self.judge_v1.update(self.observation)
+
+    @property
+    def done(self) -> bool:
+        return self.judge.done and self.judge_v1.done
+
+    def advance(self, left: int, right: int, learned: bool) -> None:
+        """The controller's answer to ``observation``: one step of the world, judged."""
+        if not self.judge.done:
+            self.ticks += 1
+            self.learned += learned
+        self.observation = self.world.step(left, right)
+        self.judge.update(self.observation)
+        self.judge_v1.update(self.observation)
+
+    def result(self) -> dict[str, Any]:
+        """The start's JSON."""
+        now, before = result_of(self.judge), result_of(self.judge_v1)
+        share = self.learned / self.ticks if self.ticks else 0.0
+        limit = self.limit
+        driven = share >= RULE_SHARE_MIN
+        return {
+            "passed": now.passed and driven,
+            "laps": round(now.laps, 3),
+            "sim_seconds": round(now.sim_seconds, 3),
+            # A start that made its laps by what is not knowledge fails by that.
+            "reason": REASON_RULE_SHARE if now.passed and not driven else now.reason,
+            "rule_share": round(share, 4),
+            "two_laps_s": round(now.sim_seconds if now.passed else limit, 3),
+            "v1": {"passed": before.passed, "laps": round(before.laps, 3),
+                   "sim_seconds": round(before.sim_seconds, 3), "reason": before.reason},
+        }
+
+
 def judge_one(world: LineWorld, config: FirmwareConfig, controller: JudgedController, pose: Pose,
               seed: int | None = None) -> dict[str, Any]:
     """One start of DESIGN section 5 from ``pose`` under both definitions: its JSON.
 
     ``seed`` reseeds the world's sensor noise first (None: the stream goes on)."""
-    track = world.track
-    limit, limit_v1 = time_limit_s(track, config, V2), time_limit_s(track, config, V1)
-    judge = StartJudge(track, limit, on_line_progress=V2.on_line_progress)
-    judge_v1 = StartJudge(track, limit_v1, on_line_progress=V1.on_line_progress)
-    ticks = [0, 0]  # ticks of the start under V2, and those the knowledge base drove
-
-    def drive(obs: Observation) -> tuple[int, int]:
-        left, right, learned = controller(obs)
-        if not judge.done:
-            ticks[0] += 1
-            ticks[1] += learned
-        return left, right
-
-    judge_start(world, drive, pose, (judge, judge_v1), seed)
-    now, before = result_of(judge), result_of(judge_v1)
-    share = ticks[1] / ticks[0] if ticks[0] else 0.0
-    driven = share >= RULE_SHARE_MIN
-    return {
-        "passed": now.passed and driven,
-        "laps": round(now.laps, 3),
-        "sim_seconds": round(now.sim_seconds, 3),
-        # A start that made its laps by what is not knowledge fails by that.
-        "reason": REASON_RULE_SHARE if now.passed and not driven else now.reason,
-        "rule_share": round(share, 4),
-        "two_laps_s": round(now.sim_seconds if now.passed else limit, 3),
-        "v1": {"passed": before.passed, "laps": round(before.laps, 3),
-               "sim_seconds": round(before.sim_seconds, 3), "reason": before.reason},
-    }
+    start = StartInProgress(world, config, pose, seed)
+    while not start.done:
+        start.advance(*controller(start.observation))
+    return start.result()
 
 
 def evaluation_block(track: Track, config: FirmwareConfig, starts: Sequence[dict[str, Any]]) -> dict[str, Any]:

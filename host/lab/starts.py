@@ -10,25 +10,25 @@ by side, and the run's JSON is the same either way.
 ================  ==========================================================
 where             how the starts run
 ================  ==========================================================
-``subprocess``,   side by side: each start's host side in a thread of this
-``avr``           process, each with a firmware process of its own, unless
-                  something watches every tick (a log, a dashboard): then one
-                  after the other here
+``subprocess``,   side by side: each start with a firmware process of its
+``avr``           own, all driven in step from this thread, unless something
+                  watches every tick (a log, a dashboard): then one after
+                  the other here
 ``inprocess``     one after the other, each on its own in-process board (a
                   sweep already keeps every core busy)
 a device / URL    one robot: the starts one after the other on it, put into
                   work mode before each (its state goes on from start to start)
 ================  ==========================================================
 
-Side by side, the starts' host sides share this process.  A start is a lockstep loop
-that waits on its firmware for most of each tick, and the wait releases the GIL: while
-one start's firmware answers, another start's host steps its world, so one core of
-host work keeps the firmware processes on the others busy.  Worker processes would buy
-nothing more on this loop (each pair of processes in lockstep keeps about one core
-busy between them) and cost their start-up; threads share the caches already warm
-here (the teacher's laps, the track's coverage map).  Neither end of their ptys spins:
-on the host a spinning wait would hold the GIL that the other starts need, and four
-boards spinning between their ticks would take the cores from the host's work.
+Side by side, one host thread drives every start in step (:func:`run_in_step`): each
+tick it sends every robot its SENSORS, then takes the DRIVEs in turn and steps each
+world.  The robots compute side by side while the host waits for the first reply,
+and the other replies are waiting when it asks for them.  The host's work stays one
+core's worth, and it pays no Python worker processes and no GIL: with a thread per
+start, the threads handing the GIL to each other around every read and write of
+their ptys cost the host twice the CPU of one thread doing all the work
+(docs/djsm.md, *Speed*).  Neither end of these ptys spins: four boards polling their
+ports between ticks would take the cores from the host's work.
 
 For ``subprocess`` a run starts the robots of its starts ahead (:class:`StartRobots`):
 their processes are spawned while training runs, so their imports and first boot
@@ -41,7 +41,7 @@ the one of that boot: its counters are those of a robot started on the copy.
 
 from __future__ import annotations
 
-import concurrent.futures as cf
+import contextlib
 import dataclasses
 import shutil
 from collections.abc import Callable, Sequence
@@ -53,7 +53,8 @@ from protocol import Drive, FirmwareConfig, Mode, Source
 from sim import LineWorld, Observation, Track, WorldConfig
 from sim.evaluation import evaluation_starts
 
-from host.lab.evaluation import JudgedController, judge_one
+from host.lab.evaluation import JudgedController, StartInProgress, judge_one
+from host.runtime import avr
 from host.runtime.firmware_process import FirmwareProcess, firmware_link
 from host.runtime.link import Link, LinkStats
 from host.runtime.session import KbSnapshot, Session
@@ -200,10 +201,55 @@ def run_starts(jobs: Sequence[StartJob], on_tick: TickCallback | None = None,
     otherwise one after the other."""
     watched = on_tick is not None or attach is not None
     if side_by_side(jobs[0].where, len(jobs), watched):
-        links: list[Link | None] = list(robots.reset()) if robots is not None else [None] * len(jobs)
-        with cf.ThreadPoolExecutor(len(jobs), thread_name_prefix="start") as threads:
-            futures = [threads.submit(run_start, job, link=link, spin_s=0.0) for job, link in zip(jobs, links)]
-            done = [f.result() for f in futures]
+        if robots is not None:
+            done = run_in_step(jobs, robots.reset())
+        else:
+            with contextlib.ExitStack() as stack:
+                done = run_in_step(jobs, _boot_robots(jobs, stack))
     else:
         done = [run_start(job, on_tick, attach) for job in jobs]
     return [d["start"] for d in done], LinkStats.total(LinkStats(**d["link"]) for d in done)
+
+
+def _boot_robots(jobs: Sequence[StartJob], stack: contextlib.ExitStack) -> list[Link]:
+    """A robot per job booted from its flash, all spawned before any boot is awaited;
+    ``stack`` stops them."""
+    procs = []
+    for job in jobs:
+        command = (lambda device, path: avr.command(device, path)) if job.where == "avr" else None
+        proc = FirmwareProcess(job.flash, command=command, spin_s=0.0, spin_us=0 if command is None else None)
+        stack.callback(proc.stop)
+        proc.spawn()
+        procs.append(proc)
+    return [proc.boot() for proc in procs]
+
+
+def run_in_step(jobs: Sequence[StartJob], links: Sequence[Link]) -> list[dict[str, Any]]:
+    """Each job's start on its robot (``links``, in job order), all driven in step from
+    this thread: each tick sends every robot its SENSORS first, then takes the DRIVEs
+    in turn and steps each world.  The robots compute side by side while the host
+    waits for the first reply, and the later replies are there when it asks.  Each
+    robot sees exactly the frames it would see alone: ``{"start": ..., "link": ...}``
+    per job, as :func:`run_start` gives."""
+    runs: list[tuple[Session, StartInProgress]] = []
+    for job, link in zip(jobs, links, strict=True):
+        world = LineWorld(job.track, job.world_config)
+        session = Session(link, world, job.track)
+        session.config_crc = job.config_crc
+        session.follow_kb(job.kb)
+        session.set_mode(Mode.WORK)
+        pose = evaluation_starts(job.track)[job.index]
+        runs.append((session, StartInProgress(world, job.config, pose, job.seed)))
+    active = [run for run in runs if not run[1].done]
+    while active:
+        ticks = [session.begin_tick(start.observation) for session, start in active]
+        for (session, start), tick in zip(active, ticks):
+            drive = session.finish_tick(tick)
+            start.advance(drive.pwm_left, drive.pwm_right, drive.source == Source.HYPOTHESIS)
+        active = [run for run in active if not run[1].done]
+    done = []
+    for session, start in runs:
+        session.set_mode(Mode.IDLE)
+        session.link.drain()
+        done.append({"start": start.result(), "link": session.link.stats.as_json()})
+    return done

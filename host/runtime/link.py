@@ -55,6 +55,16 @@ MAX_SEQ_GAP = 127
 M = TypeVar("M", bound=Message)
 
 
+@dataclasses.dataclass(frozen=True)
+class Pending:
+    """A request whose first try is on the wire and whose reply is not yet awaited
+    (:meth:`Link.send_request`): several links can each have one out at once."""
+
+    msg: Message
+    match: Callable[[Message], bool]
+    sent: float  # time.monotonic() of the first try
+
+
 @dataclasses.dataclass
 class LinkStats:
     frames_tx: int = 0
@@ -246,7 +256,22 @@ class Link:
         ``what`` names the reply and ``detail`` what it is for, in the sentence of the
         LinkError when the firmware stays silent ("no DRIVE from the firmware for
         t_ms=1230 after 4 tries of 0.5 s each ...")."""
-        reply, tries, how = self._exchange(msg, lambda _seq: match, self.fast_timeout())
+        return self.finish_request(self.send_request(msg, match), what, detail)
+
+    def send_request(self, msg: Message, match: Callable[[Message], bool]) -> Pending:
+        """The first try of :meth:`request`, sent now; :meth:`finish_request` waits for
+        its reply (and resends as :meth:`request` does).  Between the two the caller may
+        serve other links: a host driving several robots sends each its frame, then
+        collects the replies, and the robots compute side by side."""
+        sent = time.monotonic()
+        self.send(msg)
+        return Pending(msg, match, sent)
+
+    def finish_request(self, pending: Pending, what: str, detail: str = "") -> Message:
+        """The reply to a request begun with :meth:`send_request`; LinkError as for
+        :meth:`request` when the firmware stays silent."""
+        match = pending.match
+        reply, tries, how = self._exchange(pending.msg, lambda _seq: match, self.fast_timeout(), pending.sent)
         if reply is None:
             raise LinkError(f"no {what} from the firmware{detail} after {tries} tries {how} "
                             "(is it running and on this port?)")
@@ -289,10 +314,11 @@ class Link:
             raise NackError(f"firmware refused {msg.TYPE.name}: NACK {reply.code} ({name})", reply.code)
 
     def _exchange(self, msg: Message, matcher: Callable[[int], Callable[[Message], bool]],
-                  lossy_timeout: float) -> tuple[Message | None, int, str]:
+                  lossy_timeout: float, first_sent: float | None = None) -> tuple[Message | None, int, str]:
         """Send ``msg`` until a reply matches or the budget is spent: (reply or None,
         tries, how they went, for the sentence of a give-up).  ``matcher(seq)`` gives
-        the match for the copy about to go out with ``seq``."""
+        the match for the copy about to go out with ``seq``.  With ``first_sent`` the
+        first try went out then (:meth:`send_request`) and is only awaited here."""
         budget = (self.retries + 1) * self.reply_timeout
         spent = 0.0
         tries = 0
@@ -310,9 +336,14 @@ class Link:
             if budget - spent < timeout - 1e-9:
                 timeout = budget - spent  # the last try ends with the budget
             uniform = uniform and timeout == self.reply_timeout
-            match = matcher(self.seq)
-            sent = time.monotonic()
-            self.send(msg)
+            if first_sent is not None and tries == 1:
+                # Awaited from now, the whole timeout: the time since it went out was the
+                # caller's (other robots served), not silence of this one.
+                match, sent = matcher(-1), first_sent  # (-1: that copy's seq is not needed)
+            else:
+                match = matcher(self.seq)
+                sent = time.monotonic()
+                self.send(msg)
             reply, why = self._await(match, timeout, on_loss=True)
             if reply is not None:
                 if tries == 1:

@@ -48,7 +48,7 @@ from protocol.limits import MAX_KB_ITEMS
 from sim import LineWorld, Observation, Track
 
 from host.errors import LinkError
-from host.runtime.link import Link
+from host.runtime.link import Link, Pending
 
 TickHook = Callable[["Session", Observation, Drive], None]
 
@@ -85,6 +85,16 @@ class KbSnapshot:
     def tables(self) -> tuple[tuple[int, ...], ...]:
         """The four tables in KbTable order."""
         return (self.examples_pos, self.examples_neg, self.hypotheses_pos, self.hypotheses_neg)
+
+
+@dataclasses.dataclass(frozen=True)
+class PendingTick:
+    """A tick whose frame is sent and whose DRIVE is not yet awaited (Session.begin_tick)."""
+
+    obs: Observation
+    msg: Message
+    match: Callable[[Message], bool]
+    request: Pending
 
 
 @dataclasses.dataclass(frozen=True)
@@ -190,6 +200,12 @@ class Session:
 
     def tick(self, obs: Observation, teach_action: int | None = None) -> Drive:
         """One lockstep control tick; HOME is handled before returning."""
+        return self.finish_tick(self.begin_tick(obs, teach_action))
+
+    def begin_tick(self, obs: Observation, teach_action: int | None = None) -> PendingTick:
+        """The first half of :meth:`tick`: the SENSORS (or TEACH) of ``obs`` sent, its
+        DRIVE not yet awaited.  :meth:`finish_tick` does the rest; in between the host
+        may serve other robots (each session has at most one tick begun)."""
         t_ms = obs.t_ms
         teaching = teach_action is not None
         msg: Message = Teach(t_ms, obs.adc, teach_action) if teaching else Sensors(t_ms, obs.adc)  # type: ignore[arg-type]
@@ -201,17 +217,28 @@ class Session:
             return isinstance(m, Hello) or (teaching and isinstance(m, Nack) and m.acked_type == MsgType.TEACH
                                             and m.code == NackCode.BAD_STATE)
 
-        for _ in range(MAX_RECOVERIES_PER_TICK + 1):
-            if self._reboot_sign is not None:
-                self._recover(t_ms)
-            reply = self.link.request(msg, match, "DRIVE", f" for t_ms={t_ms}")
+        if self._reboot_sign is not None:
+            self._recover(t_ms)
+        return PendingTick(obs, msg, match, self.link.send_request(msg, match))
+
+    def finish_tick(self, pending: PendingTick) -> Drive:
+        """The second half of :meth:`tick`: its DRIVE awaited (resent as a request is),
+        a reboot recovered from, HOME handled."""
+        obs, msg, match = pending.obs, pending.msg, pending.match
+        t_ms = obs.t_ms
+        detail = f" for t_ms={t_ms}"
+        reply = self.link.finish_request(pending.request, "DRIVE", detail)
+        for _ in range(MAX_RECOVERIES_PER_TICK):
             if isinstance(reply, Drive) and self._reboot_sign is None and not self._forgot_mode(reply):
                 break
             if self._reboot_sign is None:
                 self._reboot_sign = "idle"
+            self._recover(t_ms)
+            reply = self.link.request(msg, match, "DRIVE", detail)
         else:
-            raise LinkError(f"the firmware rebooted {MAX_RECOVERIES_PER_TICK + 1} times during the tick at "
-                            f"t_ms={t_ms}; gave up on it")
+            if not (isinstance(reply, Drive) and self._reboot_sign is None and not self._forgot_mode(reply)):
+                raise LinkError(f"the firmware rebooted {MAX_RECOVERIES_PER_TICK + 1} times during the tick at "
+                                f"t_ms={t_ms}; gave up on it")
         assert isinstance(reply, Drive)
         if reply.source == Source.WAITING_HOME:
             self.home_requested = True  # rule 5 even when the HOME frame itself was lost

@@ -1,6 +1,6 @@
 """The evaluation's starts give the same JSON wherever and however their robots boot.
 
-Side by side, the starts of a run over the pty run in threads of the host, on robots
+Side by side, the starts of a run over the pty are driven in step by one host thread, on robots
 started ahead and reset into the trained flash (host.lab.starts); one after the other,
 each start boots a robot of its own.  Both must be the same robots: the same start
 JSON, the same link counters.
@@ -82,4 +82,4 @@ def test_a_session_on_a_reset_robot_sees_no_reboot(tmp_path: Path) -> None:
         session.config_crc = crc
         assert read_kb(link) == kb
         session.follow_kb(kb)
-        assert session.reboots == [] and session._reboot_sign is None
+        assert session.reboots == []

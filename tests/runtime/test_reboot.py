@@ -181,3 +181,19 @@ def test_a_firmware_process_killed_and_restarted_mid_training(tmp_path: Path) ->
     kb = KbSnapshot(*(tuple(int(w.replace(" ", ""), 2) for w in ws) for ws in (
         result["examples"]["positive"], result["examples"]["negative"], result["positive"], result["negative"])))
     assert_consistent(kb)
+
+
+def test_a_reboot_between_the_two_halves_of_a_tick_is_recovered(fw: InProcessFirmware) -> None:
+    """A host driving several robots in step sends a tick's frame, serves the others,
+    then awaits the DRIVE: a robot that rebooted meanwhile is brought back as in tick()."""
+    session = start(fw.link)
+    session.set_mode(Mode.LEARN_RL)
+    obs = run_ticks(session, 800)
+    learned = session.read_kb()
+    pending = session.begin_tick(obs)
+    fw.board.boot()  # after the SENSORS went out, before it was read
+    drive = session.finish_tick(pending)
+    assert drive.t_ms == obs.t_ms and drive.source != Source.IDLE
+    assert session.counters.reboots == 1 and session.reboots[0].kb == "restored"
+    assert is_prefix(learned, KbSnapshot(*fw.board.kb.snapshot()))
+    assert fw.board.learner.mode == Mode.LEARN_RL
