@@ -27,7 +27,7 @@ and the other replies are waiting when it asks for them.  The host's work stays 
 core's worth, and it pays no Python worker processes and no GIL: with a thread per
 start, the threads handing the GIL to each other around every read and write of
 their ptys cost the host twice the CPU of one thread doing all the work
-(docs/djsm.md, *Speed*).  Neither end of these ptys spins: four boards polling their
+(README, *Speed*).  Neither end of these ptys spins: four boards polling their
 ports between ticks would take the cores from the host's work.
 
 For ``subprocess`` a run starts the robots of its starts ahead (:class:`StartRobots`):
