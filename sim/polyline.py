@@ -15,6 +15,8 @@ import numpy as np
 
 # Segments scanned either side of the hint before deciding whether to walk further.
 _HINT_WINDOW = 2
+#: The offsets of the window around the hint segment, the hint itself left out.
+_WINDOW_OFFSETS = tuple(k for k in range(-_HINT_WINDOW, _HINT_WINDOW + 1) if k != 0)
 
 
 class ClosedPolyline:
@@ -91,15 +93,27 @@ class ClosedPolyline:
         if n <= 2 * _HINT_WINDOW + 1:
             return self._nearest_global(x, y)
         best_d2, best_t = self._segment_d2(centre, x, y)
+        ax_, ay_, dx_, dy_, inv_ = self._ax, self._ay, self._dx, self._dy, self._inv_len2_list
         # Each round either stops at a minimum inside the window or moves the centre to a
         # strictly nearer segment, so it terminates; far jumps cost more rounds, not errors.
         for _ in range(n):
             best_i = centre
-            for k in range(-_HINT_WINDOW, _HINT_WINDOW + 1):
-                if k == 0:
-                    continue
+            for k in _WINDOW_OFFSETS:
                 i = (centre + k) % n
-                d2, t = self._segment_d2(i, x, y)
+                # _segment_d2 written out (the same arithmetic, term for term): it runs
+                # for every segment of the window on every step of the world.
+                ax = ax_[i]
+                ay = ay_[i]
+                dx = dx_[i]
+                dy = dy_[i]
+                t = ((x - ax) * dx + (y - ay) * dy) * inv_[i]
+                if t < 0.0:
+                    t = 0.0
+                elif t > 1.0:
+                    t = 1.0
+                ex = ax + t * dx - x
+                ey = ay + t * dy - y
+                d2 = ex * ex + ey * ey
                 if d2 < best_d2:
                     best_d2, best_t, best_i = d2, t, i
             offset = (best_i - centre + n // 2) % n - n // 2

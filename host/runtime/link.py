@@ -55,7 +55,7 @@ MAX_SEQ_GAP = 127
 M = TypeVar("M", bound=Message)
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(slots=True)  # one per tick: no frozen __init__'s setattr calls
 class Pending:
     """A request whose first try is on the wire and whose reply is not yet awaited
     (:meth:`Link.send_request`): several links can each have one out at once."""

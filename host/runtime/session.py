@@ -87,7 +87,7 @@ class KbSnapshot:
         return (self.examples_pos, self.examples_neg, self.hypotheses_pos, self.hypotheses_neg)
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(slots=True)  # one per tick: no frozen __init__'s setattr calls
 class PendingTick:
     """A tick whose frame is sent and whose DRIVE is not yet awaited (Session.begin_tick)."""
 
@@ -156,6 +156,8 @@ class Session:
     # --- what the firmware says on its own ------------------------------------------
 
     def _on_message(self, msg: Message) -> None:
+        if type(msg) is Drive:
+            return  # most frames: taken as the tick's reply, nothing to note here
         if isinstance(msg, Event):
             self.events.append(msg)
             c = self.counters
