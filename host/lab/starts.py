@@ -99,15 +99,11 @@ def controller_of(session: Session, on_tick: TickCallback | None = None) -> Judg
 
 
 def run_start(job: StartJob, on_tick: TickCallback | None = None,
-              attach: Callable[[Link], None] | None = None, link: Link | None = None,
-              spin_s: float | None = None) -> dict[str, Any]:
-    """Boot a robot from ``job.flash`` (or take ``link``, a robot already booted from
-    it), judge the start, and return its JSON and the counters of its link
-    (``{"start": ..., "link": ...}``).  ``spin_s`` as for :func:`firmware_link`."""
-    if link is not None:
+              attach: Callable[[Link], None] | None = None) -> dict[str, Any]:
+    """Boot a robot from ``job.flash``, judge the start, and return its JSON and the
+    counters of its link (``{"start": ..., "link": ...}``)."""
+    with firmware_link(job.where, job.flash, attach) as link:
         return _judge_start(job, link, on_tick)
-    with firmware_link(job.where, job.flash, attach, spin_s=spin_s) as booted:
-        return _judge_start(job, booted, on_tick)
 
 
 def _judge_start(job: StartJob, link: Link, on_tick: TickCallback | None) -> dict[str, Any]:
@@ -136,7 +132,7 @@ class StartRobots:
     the trained image.  A ``with`` block (or :meth:`close`) stops them all."""
 
     def __init__(self, workdir: Path, count: int) -> None:
-        # Neither end spins: several boards and the host's threads share the cores.
+        # Neither end spins: four boards and the host that drives them share the cores.
         self.procs = [FirmwareProcess(start_flash(workdir, i), spin_s=0.0, spin_us=0) for i in range(count)]
         try:
             for proc in self.procs:

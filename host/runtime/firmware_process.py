@@ -197,18 +197,17 @@ STARTED_HERE = ("subprocess", "inprocess", "avr")
 @contextmanager
 def firmware_link(where: str, flash: str | None = None,
                   attach: Callable[[Link], None] | None = None,
-                  avr_stats: str | None = None, spin_s: float | None = None) -> Iterator[Link]:
+                  avr_stats: str | None = None) -> Iterator[Link]:
     """``subprocess`` (the model as its own process on a new pty), ``inprocess``,
     ``avr`` (the C firmware in simavr on a new pty), or a device/URL.
 
     ``attach`` sees the link before its first frame (observers such as a log);
-    ``avr_stats`` is where the AVR's host program writes its cycle figures; ``spin_s``
-    the spin of a new pty (:class:`FirmwareProcess`)."""
+    ``avr_stats`` is where the AVR's host program writes its cycle figures."""
     with tempfile.TemporaryDirectory(prefix="djsm-") as tmp:
         flash_path = flash or str(Path(tmp) / "robot.flash")
         if where in ("subprocess", "avr"):
             command = (lambda device, path: avr.command(device, path, stats=avr_stats)) if where == "avr" else None
-            with FirmwareProcess(flash_path, attach=attach, command=command, spin_s=spin_s) as link:
+            with FirmwareProcess(flash_path, attach=attach, command=command) as link:
                 yield link
         elif where == "inprocess":
             with InProcessFirmware(flash_path, attach=attach) as link:
