@@ -55,23 +55,32 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     if left_out:
         config.hook.pytest_deselected(items=left_out)
         items[:] = [item for item in items if not _needs_avr(item)]
-        config.stash[_AVR_LEFT_OUT] = f"{len(left_out)} AVR firmware tests skipped: {missing} not installed; " \
-                                      f"{avr.INSTALL_HINT}"
+        config.stash[_AVR_LEFT_OUT] = len(left_out)
+        workeroutput = getattr(config, "workeroutput", None)
+        if workeroutput is not None:  # a pytest-xdist worker: its controller says it
+            workeroutput["avr_left_out"] = len(left_out)
 
 
-_AVR_LEFT_OUT = pytest.StashKey[str]()
+_AVR_LEFT_OUT = pytest.StashKey[int]()
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_testnodedown(node: object, error: object) -> None:
+    """pytest-xdist: a worker that left AVR tests out tells the controller how many.
+    Every worker collects every test, so the count is the same from each."""
+    count = getattr(node, "workeroutput", {}).get("avr_left_out", 0)
+    config = getattr(node, "config")
+    config.stash[_AVR_LEFT_OUT] = max(count, config.stash.get(_AVR_LEFT_OUT, 0))
 
 
 def pytest_terminal_summary(terminalreporter: pytest.TerminalReporter, exitstatus: int,
                             config: pytest.Config) -> None:
-    line = config.stash.get(_AVR_LEFT_OUT, None)
-    missing = avr.toolchain_missing()
-    if line is None and missing:
-        # Test workers side by side (pytest -n) left them out, each in its own process:
-        # the controller, which collected nothing, says so once.
-        line = f"AVR firmware tests skipped: {missing} not installed; {avr.INSTALL_HINT}"
-    if line:
-        terminalreporter.write_line(line)
+    if getattr(config, "workeroutput", None) is not None:
+        return
+    count = config.stash.get(_AVR_LEFT_OUT, 0)
+    if count:
+        terminalreporter.write_line(f"{count} AVR firmware tests skipped: {avr.toolchain_missing()} not "
+                                    f"installed; {avr.INSTALL_HINT}")
 
 
 @pytest.fixture(scope="session")
