@@ -11,22 +11,26 @@ by side, and the run's JSON is the same either way.
 where             how the starts run
 ================  ==========================================================
 ``subprocess``,   side by side: each start with a firmware process of its
-``avr``           own, all driven in step from this thread, unless something
-                  watches every tick (a log, a dashboard): then one after
-                  the other here
+``avr``           own, driven in step, half from this process and half from
+                  a forked copy, unless something watches every tick (a log,
+                  a dashboard): then one after the other here
 ``inprocess``     one after the other, each on its own in-process board (a
                   sweep already keeps every core busy)
 a device / URL    one robot: the starts one after the other on it, put into
                   work mode before each (its state goes on from start to start)
 ================  ==========================================================
 
-Side by side, one host thread drives every start in step (:func:`run_in_step`): each
+Side by side, a host thread drives its starts in step (:func:`run_in_step`): each
 tick it sends every robot its SENSORS, then takes the DRIVEs in turn and steps each
 world.  The robots compute side by side while the host waits for the first reply,
-and the other replies are waiting when it asks for them.  The host's work stays one
-core's worth, and it pays no Python worker processes and no GIL: with a thread per
-start, the threads handing the GIL to each other around every read and write of
-their ptys cost the host twice the CPU of one thread doing all the work
+and the other replies are waiting when it asks for them.  The host's tick (the
+world's step, the framing, the pty writes) is what bounds the evaluation, while the
+robots use little CPU, so with two cores the work is split in two
+(:func:`run_in_halves`): a forked copy of this process drives the second half of
+the robots, this process the first, and the copy sends back only its results.  A
+fork needs nothing pickled but those results, and each half pays no GIL: with a
+thread per start, the threads handing the GIL to each other around every read and
+write of their ptys cost the host twice the CPU of one thread doing all the work
 (README, *Speed*).  Neither end of these ptys spins: four boards polling their
 ports between ticks would take the cores from the host's work.
 
@@ -43,7 +47,10 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import os
+import pickle
 import shutil
+import signal
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from types import TracebackType
@@ -53,6 +60,7 @@ from protocol import Drive, FirmwareConfig, Mode, Source
 from sim import LineWorld, Observation, Track, WorldConfig
 from sim.evaluation import evaluation_starts
 
+from host.errors import LinkError
 from host.lab.evaluation import JudgedController, StartInProgress, judge_one
 from host.runtime import avr
 from host.runtime.firmware_process import FirmwareProcess, firmware_link
@@ -198,10 +206,10 @@ def run_starts(jobs: Sequence[StartJob], on_tick: TickCallback | None = None,
     watched = on_tick is not None or attach is not None
     if side_by_side(jobs[0].where, len(jobs), watched):
         if robots is not None:
-            done = run_in_step(jobs, robots.reset())
+            done = run_in_halves(jobs, robots.reset())
         else:
             with contextlib.ExitStack() as stack:
-                done = run_in_step(jobs, _boot_robots(jobs, stack))
+                done = run_in_halves(jobs, _boot_robots(jobs, stack))
     else:
         done = [run_start(job, on_tick, attach) for job in jobs]
     return [d["start"] for d in done], LinkStats.total(LinkStats(**d["link"]) for d in done)
@@ -249,3 +257,55 @@ def run_in_step(jobs: Sequence[StartJob], links: Sequence[Link]) -> list[dict[st
         session.link.drain()
         done.append({"start": start.result(), "link": session.link.stats.as_json()})
     return done
+
+
+def host_cores() -> int:
+    """The cores this process may run on."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
+def run_in_halves(jobs: Sequence[StartJob], links: Sequence[Link], cores: int | None = None) -> list[dict[str, Any]]:
+    """:func:`run_in_step` with the host's work split over two cores: a forked copy of
+    this process drives the second half of the robots in step while this one drives
+    the first half.  The host's tick (the world's step, the framing, the pty writes)
+    is what bounds the evaluation, and the robots use little CPU, so one host thread
+    leaves the second core idle.  A fork shares everything already made (the links,
+    the jobs) and sends back only its results, pickled, so they are exactly the
+    objects :func:`run_in_step` would have returned here.  With one core (``cores``;
+    None: :func:`host_cores`), or one robot, all is driven here."""
+    half = len(jobs) // 2
+    if half == 0 or (host_cores() if cores is None else cores) < 2 or not hasattr(os, "fork"):
+        return run_in_step(jobs, links)
+    read_end, write_end = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the copy: its half, its results down the pipe, and out without cleaning up the parent's things
+        code = 1
+        try:
+            os.close(read_end)
+            try:
+                reply: tuple[bool, Any] = (True, run_in_step(jobs[half:], links[half:]))
+            except BaseException as exc:  # noqa: BLE001 - reported to the parent, raised there
+                reply = (False, f"{type(exc).__name__}: {exc}")
+            with os.fdopen(write_end, "wb") as pipe:
+                pipe.write(pickle.dumps(reply))
+            code = 0
+        finally:
+            os._exit(code)  # no atexit, no finalizers: the robots and files are the parent's
+    os.close(write_end)
+    with os.fdopen(read_end, "rb") as pipe:
+        try:
+            first = run_in_step(jobs[:half], links[:half])
+        except BaseException:
+            # This half failed, so the run does: the copy's half goes with it.
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+            raise
+        data = pipe.read()
+    os.waitpid(pid, 0)
+    if not data:
+        raise LinkError("the process driving the second half of the starts died without a word")
+    ok, second = pickle.loads(data)
+    if not ok:
+        raise LinkError(f"the second half of the starts failed: {second}")
+    return [*first, *second]
