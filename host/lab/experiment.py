@@ -325,7 +325,7 @@ def firmware_json(hello: Hello, status: Telemetry, session: Session) -> dict[str
 
 def start_robots_ahead(where: str, workdir: Path, track: Track, watched: bool) -> StartRobots | None:
     """The robots of the evaluation's starts, spawned now so that their start-up overlaps
-    training (:mod:`host.lab.starts`): for the firmware model as its own process, when
+    the run's own (:mod:`host.lab.starts`): for the firmware model as its own process, when
     the starts run side by side; else None (they are booted when their start comes)."""
     if where != "subprocess" or not side_by_side(where, len(evaluation_starts(track)), watched):
         return None
@@ -351,14 +351,16 @@ def run_experiment(spec: RunSpec, where: str = "subprocess", flash: str | None =
     with tempfile.TemporaryDirectory(prefix="djsm-") as tmp, contextlib.ExitStack() as stack:
         # Started here, the trained robot's flash is what each evaluation start boots from.
         flash = flash or (str(Path(tmp) / "robot.flash") if where in STARTED_HERE else None)
+        # The starts' robots are spawned first: their imports then overlap the run's own
+        # robot's start-up and config upload, not training's lockstep, which they slowed.
+        robots = start_robots_ahead(where, Path(tmp), track, on_tick is not None or attach is not None)
+        if robots is not None:
+            stack.enter_context(robots)
         link = stack.enter_context(firmware_link(where, flash, attach, avr_stats))
         if before_upload is not None:
             before_upload(link)
         hello = flasher.upload(link, config)
         link.command(KbClear())
-        robots = start_robots_ahead(where, Path(tmp), track, on_tick is not None or attach is not None)
-        if robots is not None:
-            stack.enter_context(robots)
         world = LineWorld(track, world_config)
         session = Session(link, world, track)
         # A firmware that reboots mid-run gets this config checked and this base back.

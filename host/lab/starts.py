@@ -35,11 +35,12 @@ write of their ptys cost the host twice the CPU of one thread doing all the work
 ports between ticks would take the cores from the host's work.
 
 For ``subprocess`` a run starts the robots of its starts ahead (:class:`StartRobots`):
-their processes are spawned while training runs, so their imports and first boot
-overlap it, and once the trained flash is saved each is flashed as a real board is:
-its EEPROM file written with a copy of the image while it sits idle, then its reset
-pin pulled (:meth:`~host.runtime.firmware_process.FirmwareProcess.reset`), so it
-boots from that image exactly as a robot started on it would.  Each start's link is
+their processes are spawned just before the run's own robot, so their imports and
+first boot overlap its start-up and config upload rather than training's lockstep
+(which their imports slowed when they were spawned after the upload), and once the
+trained flash is saved each is flashed as a real board is: its EEPROM file written
+with a copy of the image while it sits idle, then its reset pin pulled
+(:meth:`~host.runtime.firmware_process.FirmwareProcess.reset`), so it boots from that image exactly as a robot started on it would.  Each start's link is
 the one of that boot: its counters are those of a robot started on the copy.
 """
 

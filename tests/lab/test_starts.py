@@ -8,13 +8,14 @@ JSON, the same link counters.
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import pytest
 
 from host.lab.experiment import RunSpec, run_experiment, start_robots_ahead
 from host.lab.starts import StartRobots, run_starts, side_by_side, start_jobs, start_seeds
-from host.runtime.firmware_process import InProcessFirmware
+from host.runtime.firmware_process import FirmwareProcess, InProcessFirmware
 from host.runtime.session import Session, read_kb
 from protocol import FirmwareConfig, Hello, HelloReq
 from sim import LineWorld, WorldConfig, load_track
@@ -83,3 +84,23 @@ def test_a_session_on_a_reset_robot_sees_no_reboot(tmp_path: Path) -> None:
         assert read_kb(link) == kb
         session.follow_kb(kb)
         assert session.reboots == []
+
+
+def test_a_run_spawns_its_starts_robots_before_its_own(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Their imports then overlap the run's own robot's start-up, not training's lockstep;
+    the starts still run on them (reset, not booted anew) and the run's JSON is the same."""
+    spawned: list[str] = []
+    spawn = FirmwareProcess.spawn
+
+    def recorded(proc: FirmwareProcess) -> None:
+        spawned.append("start" if proc.spin_us == 0 else "run")
+        spawn(proc)
+
+    monkeypatch.setattr(FirmwareProcess, "spawn", recorded)
+    spec = dataclasses.replace(SPEC, max_train_s=5)
+    over_pty = run_experiment(spec, where="subprocess")
+    assert spawned == ["start"] * 4 + ["run"]
+    in_process = run_experiment(spec, where="inprocess")
+    for run in (over_pty, in_process):
+        run.pop("timing")
+    assert over_pty == in_process
