@@ -115,12 +115,18 @@ def run_start(job: StartJob, on_tick: TickCallback | None = None,
         return _judge_start(job, link, on_tick)
 
 
-def _judge_start(job: StartJob, link: Link, on_tick: TickCallback | None) -> dict[str, Any]:
+def _working(job: StartJob, link: Link) -> tuple[LineWorld, Session]:
+    """A world of its own and the session of ``job``'s robot on ``link``, in work mode."""
     world = LineWorld(job.track, job.world_config)
     session = Session(link, world, job.track)
     session.config_crc = job.config_crc
     session.follow_kb(job.kb)
     session.set_mode(Mode.WORK)
+    return world, session
+
+
+def _judge_start(job: StartJob, link: Link, on_tick: TickCallback | None) -> dict[str, Any]:
+    world, session = _working(job, link)
     pose = evaluation_starts(job.track)[job.index]
     start = judge_one(world, job.config, controller_of(session, on_tick), pose, seed=job.seed)
     session.set_mode(Mode.IDLE)
@@ -238,11 +244,7 @@ def run_in_step(jobs: Sequence[StartJob], links: Sequence[Link]) -> list[dict[st
     per job, as :func:`run_start` gives."""
     runs: list[tuple[Session, StartInProgress]] = []
     for job, link in zip(jobs, links, strict=True):
-        world = LineWorld(job.track, job.world_config)
-        session = Session(link, world, job.track)
-        session.config_crc = job.config_crc
-        session.follow_kb(job.kb)
-        session.set_mode(Mode.WORK)
+        world, session = _working(job, link)
         pose = evaluation_starts(job.track)[job.index]
         runs.append((session, StartInProgress(world, job.config, pose, job.seed)))
     active = [run for run in runs if not run[1].done]
