@@ -155,8 +155,9 @@ def _values(enum: type) -> frozenset[int]:
     return frozenset(m.value for m in enum)  # type: ignore[attr-defined]
 
 
-_ACTIONS = frozenset(int(a) for a in Action)
-_SOURCES = frozenset(int(v) for v in Source)
+# The sets of every DRIVE's check, looked up once rather than on each tick.
+_ACTIONS = _values(Action)
+_SOURCES = _values(Source)
 
 
 def _enum(name: str, value: int, enum: type) -> None:

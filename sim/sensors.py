@@ -150,19 +150,7 @@ class LineSensorArray:
 
     def coverage(self, x: float, y: float, theta: float) -> tuple[float, ...]:
         """Noise-free fraction of each footprint on the line, sensor 1 first."""
-        cells = self._cells
-        inv = self._inv_cell
-        x0 = self._map.x0
-        y0 = self._map.y0
-        out = []
-        for px, py in self.positions(x, y, theta):
-            col = math.floor((px - x0) * inv)
-            row = math.floor((py - y0) * inv)
-            if 0 <= row < self._rows and 0 <= col < self._cols:
-                out.append(cells.item(row, col))
-            else:
-                out.append(0.0)
-        return tuple(out)
+        return tuple(self._coverage(x, y, theta))
 
     def _coverage(self, x: float, y: float, theta: float) -> list[float]:
         """:meth:`coverage` as a list, the positions computed in line (the same
