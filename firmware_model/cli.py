@@ -7,17 +7,26 @@ programmer does to a real part: hold it in reset, write its EEPROM, release it; 
 host uses it to flash robots it started ahead of time (``host.lab.starts``).  A
 signal wakes the superloop at once (``signal.set_wakeup_fd``), so neither a reset
 nor a stop waits for the idle timeout.
+
+Several ``--port``/``--flash`` pairs make a rack: one board per pair, each in a
+process of its own forked from this one once the imports are done and every port is
+open, so a board's memory is its own as on separate parts, and the rack pays for one
+Python start-up, not one per board (a host starts a run's evaluation robots this
+way).  The first board is served by this process, which passes every signal it gets
+on to the others: one SIGUSR1 resets every board from its own flash file, one
+SIGTERM stops them all, and this process exits once the others have.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import shutil
 import signal
 import sys
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import serial
 
@@ -31,12 +40,17 @@ from .serial_line import SPIN_S, SerialLine
 
 #: The signal that pulls the board's reset pin.
 RESET_SIGNAL = signal.SIGUSR1
+#: The flash file of a board given no --flash.
+DEFAULT_FLASH = "robot.flash"
 
 
 def build_parser(prog: str = "python -m firmware_model") -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=prog, description="Run the DJSM firmware model on a serial port.")
-    p.add_argument("--port", help="serial device path or pyserial URL (e.g. /dev/pts/3, loop://)")
-    p.add_argument("--flash", default="robot.flash", help="the EEPROM file (created with defaults if missing)")
+    p.add_argument("--port", action="append",
+                   help="serial device path or pyserial URL (e.g. /dev/pts/3, loop://); given again "
+                        "with a --flash each time, a rack of boards")
+    p.add_argument("--flash", action="append",
+                   help="the EEPROM file (created with defaults if missing; default robot.flash)")
     p.add_argument("--baud", type=int, default=115200, help="baud rate of a real UART (default 115200)")
     p.add_argument("--spin-us", type=int, default=round(SPIN_S * 1e6), metavar="US",
                    help="how long the superloop polls the port before it sleeps, microseconds "
@@ -71,42 +85,99 @@ def _capacity_in(path: str) -> tuple[int, ...]:
 
 def main(argv: Sequence[str] | None = None, prog: str = "python -m firmware_model") -> int:
     args = build_parser(prog).parse_args(argv)
+    flashes: list[str] = args.flash or [DEFAULT_FLASH]
     if args.memory_map:
-        capacity = FirmwareConfig().capacity
-        if os.path.exists(args.flash):  # the map of the config in that flash, else the defaults
-            try:
-                capacity = _capacity_in(args.flash)
-            except FirmwareError as exc:
-                print(f"error: {exc}", file=sys.stderr)
-                return 2
-            except OSError as exc:
-                print(f"error: cannot read flash file {args.flash}: {exc.strerror}", file=sys.stderr)
-                return 2
-        print(mm.format_map(capacity))
-        return 0
-    if not args.port:
+        if len(flashes) > 1:
+            print("error: --memory-map reads one flash file; give --flash once", file=sys.stderr)
+            return 2
+        return _print_map(flashes[0])
+    ports: list[str] = args.port or []
+    if not ports:
         print("error: --port is required (a device path or a pyserial URL)", file=sys.stderr)
         return 2
-    try:
-        port = serial.serial_for_url(args.port, baudrate=args.baud, timeout=0.05)
-    except (serial.SerialException, ValueError) as exc:
-        print(f"error: cannot open port {args.port}: {_open_error(exc)}", file=sys.stderr)
+    if len(ports) > 1 and len(flashes) != len(ports):
+        print(f"error: a rack of {len(ports)} boards needs one --flash per --port, "
+              f"got {len(flashes)} --flash", file=sys.stderr)
         return 2
+    if len(set(flashes)) != len(flashes):
+        print("error: each board of a rack needs a flash file of its own", file=sys.stderr)
+        return 2
+    opened = []
+    for name in ports:
+        try:
+            opened.append(serial.serial_for_url(name, baudrate=args.baud, timeout=0.05))
+        except (serial.SerialException, ValueError) as exc:
+            for port in opened:
+                port.close()
+            print(f"error: cannot open port {name}: {_open_error(exc)}", file=sys.stderr)
+            return 2
+    boards = list(zip(ports, opened, flashes))
+    spin_s = max(args.spin_us, 0) / 1e6
+    others: list[int] = []
+    for index in range(1, len(boards)):
+        pid = os.fork()
+        if pid == 0:  # this board's own process, with this board's port alone
+            for i, (_, port, _) in enumerate(boards):
+                if i != index:
+                    port.close()
+            name, port, flash = boards[index]
+            os._exit(_serve(name, port, flash, spin_s, [], f"firmware[{index + 1}]"))
+        others.append(pid)
+    for _, port, _ in boards[1:]:
+        port.close()
+    name, port, flash = boards[0]
+    code = _serve(name, port, flash, spin_s, others, "firmware[1]" if others else "firmware")
+    for pid in others:
+        _, status = os.waitpid(pid, 0)
+        code = code or os.waitstatus_to_exitcode(status)
+    return code
+
+
+def _print_map(path: str) -> int:
+    capacity = FirmwareConfig().capacity
+    if os.path.exists(path):  # the map of the config in that flash, else the defaults
+        try:
+            capacity = _capacity_in(path)
+        except FirmwareError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        except OSError as exc:
+            print(f"error: cannot read flash file {path}: {exc.strerror}", file=sys.stderr)
+            return 2
+    print(mm.format_map(capacity))
+    return 0
+
+
+def _serve(name: str, port: serial.SerialBase, flash_path: str, spin_s: float, others: list[int],
+           who: str) -> int:
+    """Boot the board on ``port`` from ``flash_path`` and serve it until a stop signal or
+    until the host goes away; the signals that come are passed on to ``others`` (the
+    processes of the rack's other boards)."""
     stop: list[int] = []
     reset: list[int] = []
+    # A pipe per process: a signal must wake the superloop of the board it came to.
     wake_r, wake_w = os.pipe()
     os.set_blocking(wake_r, False)
     os.set_blocking(wake_w, False)
     signal.set_wakeup_fd(wake_w)
+
+    def on(seen: list[int]) -> Callable[[int, object], None]:
+        def handler(signum: int, _frame: object) -> None:
+            seen.append(signum)
+            for pid in others:
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(pid, signum)
+        return handler
+
     for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda signum, _frame: stop.append(signum))
+        signal.signal(sig, on(stop))
     # Installed before the first boot: a host that saw HELLO may pull the pin.
-    signal.signal(RESET_SIGNAL, lambda signum, _frame: reset.append(signum))
-    size_before = os.path.getsize(args.flash) if os.path.isfile(args.flash) else None
-    line = SerialLine(port, spin_s=max(args.spin_us, 0) / 1e6, wake_fd=wake_r)
+    signal.signal(RESET_SIGNAL, on(reset))
+    size_before = os.path.getsize(flash_path) if os.path.isfile(flash_path) else None
+    line = SerialLine(port, spin_s=spin_s, wake_fd=wake_r)
     try:
-        board = Board(line, args.flash)
-        _say(f"serving port {args.port} with flash file {args.flash}{_flash_change(size_before)}; "
+        board = Board(line, flash_path)
+        _say(who, f"serving port {name} with flash file {flash_path}{_flash_change(size_before)}; "
              "stop with Ctrl-C")
         while True:
             board.run(lambda: bool(stop or reset))
@@ -114,25 +185,25 @@ def main(argv: Sequence[str] | None = None, prog: str = "python -m firmware_mode
                 break
             reset.clear()
             board.flash.close()
-            board = Board(line, args.flash)  # power-on reset: everything read from flash again
-            _say(f"reset: booted again from flash file {args.flash}")
+            board = Board(line, flash_path)  # power-on reset: everything read from flash again
+            _say(who, f"reset: booted again from flash file {flash_path}")
     except FirmwareError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except serial.SerialException as exc:
         # The other end went away (pty closed): a board without a host just stops.
-        _say(f"port closed ({exc})")
+        _say(who, f"port closed ({exc})")
         return 0
     finally:
         port.close()
     why = f"by {signal.Signals(stop[0]).name}" if stop else "(the host went away)"
-    _say(f"stopped {why}; flash file {args.flash} kept")
+    _say(who, f"stopped {why}; flash file {flash_path} kept")
     return 0
 
 
-def _say(text: str) -> None:
+def _say(who: str, text: str) -> None:
     # stderr: stdout stays free for what a script might read (the memory map).
-    print(f"firmware: {text}", file=sys.stderr, flush=True)
+    print(f"{who}: {text}", file=sys.stderr, flush=True)
 
 
 def _flash_change(size_before: int | None) -> str:

@@ -35,13 +35,16 @@ write of their ptys cost the host twice the CPU of one thread doing all the work
 ports between ticks would take the cores from the host's work.
 
 For ``subprocess`` a run starts the robots of its starts ahead (:class:`StartRobots`):
-their processes are spawned just before the run's own robot, so their imports and
-first boot overlap its start-up and config upload rather than training's lockstep
-(which their imports slowed when they were spawned after the upload), and once the
-trained flash is saved each is flashed as a real board is: its EEPROM file written
-with a copy of the image while it sits idle, then its reset pin pulled
-(:meth:`~host.runtime.firmware_process.FirmwareProcess.reset`), so it boots from that image exactly as a robot started on it would.  Each start's link is
-the one of that boot: its counters are those of a robot started on the copy.
+one rack of boards (a process per board, forked after one Python start-up) spawned
+just before the run's own robot, so that its imports and first boot overlap that
+robot's start-up and config upload rather than training's lockstep (which they
+slowed when spawned after the upload), and so that one start-up, not four, competes
+with the run's own robot's for the cores.  Once the trained flash is saved each
+board is flashed as a real one is: its EEPROM file written with a copy of the image
+while it sits idle, then the reset pin pulled
+(:meth:`~host.runtime.firmware_process.FirmwareRack.reset`), so it boots from that
+image exactly as a robot started on it would.  Each start's link is the one of that
+boot: its counters are those of a robot started on the copy.
 """
 
 from __future__ import annotations
@@ -64,7 +67,7 @@ from sim.evaluation import evaluation_starts
 from host.errors import LinkError
 from host.lab.evaluation import JudgedController, StartInProgress, judge_one
 from host.runtime import avr
-from host.runtime.firmware_process import FirmwareProcess, firmware_link
+from host.runtime.firmware_process import FirmwareProcess, FirmwareRack, firmware_link
 from host.runtime.link import Link, LinkStats
 from host.runtime.session import KbSnapshot, Session
 
@@ -140,7 +143,10 @@ def start_flash(workdir: Path, index: int) -> Path:
 
 
 class StartRobots:
-    """The firmware model processes of a run's starts, spawned ahead of the evaluation.
+    """The firmware model boards of a run's starts, spawned ahead of the evaluation as
+    one rack (:class:`~host.runtime.firmware_process.FirmwareRack`): a process per
+    board, forked after one Python start-up, so that they do not slow the start-up of
+    the run's own robot, which boots at the same time.
 
     Spawned at construction, not waited for; :func:`start_jobs` waits for their first
     boot before it writes their flash files, and :func:`run_starts` resets them into
@@ -148,31 +154,22 @@ class StartRobots:
 
     def __init__(self, workdir: Path, count: int) -> None:
         # Neither end spins: four boards and the host that drives them share the cores.
-        self.procs = [FirmwareProcess(start_flash(workdir, i), spin_s=0.0, spin_us=0) for i in range(count)]
-        try:
-            for proc in self.procs:
-                proc.spawn()
-        except BaseException:
-            self.close()
-            raise
+        self.rack = FirmwareRack([start_flash(workdir, i) for i in range(count)], spin_s=0.0, spin_us=0)
+        self.rack.spawn()
 
     def booted(self) -> None:
         """Wait for each robot's first boot (its factory flash formatted, its reset pin
         watched): from then on its flash file may be written."""
-        for proc in self.procs:
-            if proc.hello is None:
-                proc.boot()
+        if not self.rack.hellos:
+            self.rack.boot()
 
     def reset(self) -> list[Link]:
         """Pull every robot's reset pin: the links of their new boots, in start order."""
         self.booted()
-        return [proc.reset() for proc in self.procs]
+        return self.rack.reset()
 
     def close(self) -> None:
-        for proc in self.procs:
-            proc.terminate()  # all asked first: they wind down side by side
-        for proc in self.procs:
-            proc.stop()
+        self.rack.stop()
 
     def __enter__(self) -> "StartRobots":
         return self
@@ -247,13 +244,18 @@ def run_in_step(jobs: Sequence[StartJob], links: Sequence[Link]) -> list[dict[st
         world, session = _working(job, link)
         pose = evaluation_starts(job.track)[job.index]
         runs.append((session, StartInProgress(world, job.config, pose, job.seed)))
-    active = [run for run in runs if not run[1].done]
+    # Each robot's next SENSORS goes out as soon as its world has stepped, before the
+    # host turns to the next robot: every robot then computes while the host does the
+    # others' work, not only while the host waits.
+    active = [(session, start, session.begin_tick(start.observation)) for session, start in runs if not start.done]
     while active:
-        ticks = [session.begin_tick(start.observation) for session, start in active]
-        for (session, start), tick in zip(active, ticks):
+        going = []
+        for session, start, tick in active:
             drive = session.finish_tick(tick)
             start.advance(drive.pwm_left, drive.pwm_right, drive.source == Source.HYPOTHESIS)
-        active = [run for run in active if not run[1].done]
+            if not start.done:
+                going.append((session, start, session.begin_tick(start.observation)))
+        active = going
     done = []
     for session, start in runs:
         session.set_mode(Mode.IDLE)

@@ -15,7 +15,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from types import TracebackType
@@ -42,8 +42,15 @@ Command = Callable[[str, str], list[str]]
 def model_command(device: str, flash: str, python: str = sys.executable, spin_us: int | None = None) -> list[str]:
     """``python -m firmware_model``: the firmware model as its own process (``spin_us``:
     its ``--spin-us``, None for its default)."""
+    return rack_command([(device, flash)], python, spin_us)
+
+
+def rack_command(boards: Sequence[tuple[str, str]], python: str = sys.executable,
+                 spin_us: int | None = None) -> list[str]:
+    """``python -m firmware_model`` serving each (serial device, flash file) of ``boards``."""
     spin = [] if spin_us is None else ["--spin-us", str(spin_us)]
-    return [python, "-m", "firmware_model", "--port", device, "--flash", flash, *spin]
+    pairs = [arg for device, flash in boards for arg in ("--port", device, "--flash", flash)]
+    return [python, "-m", "firmware_model", *pairs, *spin]
 
 
 def wait_hello(link: Link, timeout: float) -> Hello:
@@ -112,18 +119,11 @@ class FirmwareProcess:
         if self.attach is not None:
             self.attach(self.link)
         self.hello = None
-        deadline = time.monotonic() + BOOT_TIMEOUT_S
-        while self.hello is None:
-            msg = self.link.wait_for(lambda m: isinstance(m, Hello), 0.2)
-            if isinstance(msg, Hello):
-                self.hello = msg
-            elif self.proc.poll() is not None:
-                err = self.proc.stderr.read().decode(errors="replace").strip() if self.proc.stderr else ""
-                self.stop()
-                raise FirmwareProcessError(f"the firmware process exited at boot: {err or 'no message'}")
-            elif time.monotonic() > deadline:
-                self.stop()
-                raise FirmwareProcessError(f"the firmware sent no HELLO within {BOOT_TIMEOUT_S:g} s")
+        try:
+            self.hello = await_boot(self.link, self.proc)
+        except FirmwareProcessError:
+            self.stop()
+            raise
         return self.link
 
     def reset(self) -> Link:
@@ -148,16 +148,7 @@ class FirmwareProcess:
         """Stop the process (SIGTERM, then SIGKILL) and close the pty; return its exit code."""
         code = None
         if self.proc is not None:
-            if self.proc.poll() is None:
-                self.proc.terminate()
-                try:
-                    self.proc.wait(5)
-                except subprocess.TimeoutExpired:
-                    self.proc.kill()
-                    self.proc.wait(5)
-            code = self.proc.returncode
-            if self.proc.stderr:
-                self.proc.stderr.close()
+            code = stop_process(self.proc)
             self.proc = None
         if self.pty is not None:
             self.pty.close()
@@ -166,6 +157,113 @@ class FirmwareProcess:
 
     def __enter__(self) -> Link:
         return self.start()
+
+    def __exit__(self, t: type[BaseException] | None, e: BaseException | None, tb: TracebackType | None) -> None:
+        self.stop()
+
+
+def await_boot(link: Link, proc: subprocess.Popen[bytes]) -> Hello:
+    """The HELLO of the boot under way on ``link``; FirmwareProcessError, with what the
+    process said, when it exits first or stays silent for BOOT_TIMEOUT_S."""
+    deadline = time.monotonic() + BOOT_TIMEOUT_S
+    while True:
+        msg = link.wait_for(lambda m: isinstance(m, Hello), 0.2)
+        if isinstance(msg, Hello):
+            return msg
+        if proc.poll() is not None:
+            err = proc.stderr.read().decode(errors="replace").strip() if proc.stderr else ""
+            raise FirmwareProcessError(f"the firmware process exited at boot: {err or 'no message'}")
+        if time.monotonic() > deadline:
+            raise FirmwareProcessError(f"the firmware sent no HELLO within {BOOT_TIMEOUT_S:g} s")
+
+
+def stop_process(proc: subprocess.Popen[bytes]) -> int:
+    """Stop ``proc`` (SIGTERM, then SIGKILL) and return its exit code."""
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(5)
+    if proc.stderr:
+        proc.stderr.close()
+    return proc.returncode
+
+
+class FirmwareRack:
+    """Several boards of the firmware model in one command (``python -m firmware_model``
+    with a ``--port``/``--flash`` pair per board), each on a pty of its own.
+
+    The model forks a process per board once its imports are done, so the boards
+    cost one Python start-up between them, not one each, and still compute side by
+    side; its first process passes each signal on to the others, so one reset pin
+    pulled resets them all.  :meth:`spawn` starts it, :meth:`boot` waits for every
+    board's HELLO, :meth:`reset` boots every board again from its flash file.  The
+    pty ends do not spin unless ``spin_s``/``spin_us`` say so: the boards of a rack
+    share the cores with the host that drives them."""
+
+    def __init__(self, flash_paths: Sequence[str | Path], python: str = sys.executable,
+                 spin_s: float = 0.0, spin_us: int | None = 0) -> None:
+        self.flash_paths = [str(p) for p in flash_paths]
+        self.python = python
+        self.spin_s = spin_s
+        self.spin_us = spin_us
+        self.ptys: list[PtyPort] = []
+        self.proc: subprocess.Popen[bytes] | None = None
+        self.links: list[Link] = []
+        self.hellos: list[Hello] = []
+
+    def spawn(self) -> None:
+        """Start the rack, not waiting for anything."""
+        try:
+            self.ptys = [PtyPort(self.spin_s) for _ in self.flash_paths]
+            boards = [(pty.device, flash) for pty, flash in zip(self.ptys, self.flash_paths)]
+            self.proc = subprocess.Popen(rack_command(boards, self.python, self.spin_us),
+                                         stdin=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        except OSError as exc:
+            self.stop()
+            raise FirmwareProcessError(f"cannot start the firmware rack: {exc}") from exc
+
+    def boot(self) -> list[Link]:
+        """Wait for the HELLO of every board's boot under way: a new link per board, in
+        the order of ``flash_paths``, each having seen its HELLO."""
+        assert self.proc is not None, "spawn() first"
+        self.links = [Link(pty) for pty in self.ptys]
+        self.hellos = []
+        try:
+            self.hellos = [await_boot(link, self.proc) for link in self.links]
+        except FirmwareProcessError:
+            self.stop()
+            raise
+        return self.links
+
+    def reset(self) -> list[Link]:
+        """Pull the reset pin of every board (all booted): each boots again from what its
+        flash file holds now.  The links of the new boots, as :meth:`boot`."""
+        if self.proc is None or len(self.hellos) != len(self.flash_paths):
+            raise FirmwareProcessError("reset before every board of the rack had booted")
+        self.proc.send_signal(RESET_SIGNAL)
+        return self.boot()
+
+    def terminate(self) -> None:
+        """Ask the rack to stop, not waiting for it (as :meth:`FirmwareProcess.terminate`)."""
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.terminate()
+
+    def stop(self) -> int | None:
+        """Stop every board (SIGTERM, then SIGKILL) and close the ptys; the rack's exit code."""
+        code = None
+        if self.proc is not None:
+            code = stop_process(self.proc)
+            self.proc = None
+        for pty in self.ptys:
+            pty.close()
+        self.ptys = []
+        return code
+
+    def __enter__(self) -> "FirmwareRack":
+        return self
 
     def __exit__(self, t: type[BaseException] | None, e: BaseException | None, tb: TracebackType | None) -> None:
         self.stop()

@@ -15,7 +15,7 @@ import pytest
 
 from host.lab.experiment import RunSpec, run_experiment, start_robots_ahead
 from host.lab.starts import StartRobots, run_starts, side_by_side, start_jobs, start_seeds
-from host.runtime.firmware_process import FirmwareProcess, InProcessFirmware
+from host.runtime.firmware_process import FirmwareProcess, FirmwareRack, InProcessFirmware
 from host.runtime.session import Session, read_kb
 from protocol import FirmwareConfig, Hello, HelloReq
 from sim import LineWorld, WorldConfig, load_track
@@ -66,10 +66,10 @@ def test_robots_are_started_ahead_only_where_their_starts_run_side_by_side(tmp_p
     robots = start_robots_ahead("subprocess", tmp_path, track, watched=False)
     assert robots is not None
     with robots:
-        assert len(robots.procs) == 4
+        assert len(robots.rack.flash_paths) == 4
         robots.booted()
-        assert all(p.hello is not None for p in robots.procs)
-    assert all(p.proc is None for p in robots.procs), "closed, every process is stopped"
+        assert len(robots.rack.hellos) == 4
+    assert robots.rack.proc is None and robots.rack.ptys == [], "closed, the rack is stopped"
 
 
 def test_a_session_on_a_reset_robot_sees_no_reboot(tmp_path: Path) -> None:
@@ -90,16 +90,21 @@ def test_a_run_spawns_its_starts_robots_before_its_own(monkeypatch: pytest.Monke
     """Their imports then overlap the run's own robot's start-up, not training's lockstep;
     the starts still run on them (reset, not booted anew) and the run's JSON is the same."""
     spawned: list[str] = []
-    spawn = FirmwareProcess.spawn
+    spawn, spawn_rack = FirmwareProcess.spawn, FirmwareRack.spawn
 
     def recorded(proc: FirmwareProcess) -> None:
-        spawned.append("start" if proc.spin_us == 0 else "run")
+        spawned.append("run")
         spawn(proc)
 
+    def recorded_rack(rack: FirmwareRack) -> None:
+        spawned.append(f"rack of {len(rack.flash_paths)}")
+        spawn_rack(rack)
+
     monkeypatch.setattr(FirmwareProcess, "spawn", recorded)
+    monkeypatch.setattr(FirmwareRack, "spawn", recorded_rack)
     spec = dataclasses.replace(SPEC, max_train_s=5)
     over_pty = run_experiment(spec, where="subprocess")
-    assert spawned == ["start"] * 4 + ["run"]
+    assert spawned == ["rack of 4", "run"]
     in_process = run_experiment(spec, where="inprocess")
     for run in (over_pty, in_process):
         run.pop("timing")
