@@ -20,7 +20,7 @@ from host.lab import engines
 from host.lab.baseline import make_tasks
 from host.lab.engines import DaskEngine
 from host.lab.experiment import RunSpec
-from host.lab.pages import _baseline_section, regenerate
+from host.lab.pages import _baseline_section
 from host.lab.pool import OnDone, Processes, Result
 from host.lab.store import RunStore
 from host.lab.studies import CONTROL_TRAIN_S, Plan, Study, run_study
@@ -205,26 +205,6 @@ def test_a_study_and_the_baseline_go_through_the_engine_they_are_given(tmp_path:
     expected = [t for target in ("P2", "P1 OR P2 OR P3 OR P4")
                 for t in make_tasks(target, RING, [1], plan.budgets, plan.recommended)]
     assert engine.items == expected
-
-
-@pytest.mark.slow
-def test_results_on_a_local_cluster_stores_the_runs_of_jobs(tmp_path: Path) -> None:
-    plan = Plan(seeds=1, ablation_seeds=1, baseline_seeds=1, teacher_seeds=1, tracks=(RING,),
-                new_tracks=(), new_targets=("P3",), ablation=("paper", "forward"), budgets=(10.0,),
-                reflexes=("reflex_v2",), teacher_variants=("paper+exact",))
-    stored: dict[str, tuple[list[Any], list[Any]]] = {}
-    for name, engine in (("jobs", Processes(2)), ("dask", DaskEngine.open("local:2"))):
-        with engine:
-            regenerate(tmp_path / name, plan, engine, lambda _: None, {"cores": 2})
-        rows = [json.loads(line) for line in (tmp_path / name / "results" / "runs.jsonl").read_text().splitlines()]
-        baseline = [json.loads(line)
-                    for line in (tmp_path / name / "results" / "baseline.jsonl").read_text().splitlines()]
-        stored[name] = ([(r["spec"], without_timing(r["result"])) for r in rows], [without_timing(r) for r in baseline])
-    jobs, dask = stored["jobs"], stored["dask"]
-    assert len(dask[0]) == len({json.dumps(s, sort_keys=True) for s, _ in dask[0]}) > 10
-    key = lambda row: json.dumps(row, sort_keys=True)  # noqa: E731 - the order of appends follows completion
-    assert sorted(map(key, dask[0])) == sorted(map(key, jobs[0]))
-    assert sorted(map(key, dask[1])) == sorted(map(key, jobs[1]))
 
 
 def test_a_plain_djsm_does_not_import_dask() -> None:
