@@ -281,25 +281,36 @@ def evaluate(session: Session, where: str, flash: str | None, workdir: Path, con
 PROBE_DARK, PROBE_LIGHT = 1000, 20
 
 
-def teacher_match(session: Session, t_ms: int, met: Iterable[int] = ()) -> dict[str, int]:
+#: The order the line states are probed in: the lost state (no sensor sees) last.  A
+#: robot meets it after it has seen the line, as the teacher did in training; asked
+#: first, a variant with a memory pair such as ``sighted`` (HH: seen since the start
+#: of the mode) would be asked "lost, the line not seen yet", another state, one the
+#: teacher never met.
+PROBE_ORDER = (*range(1, 16), 0)
+
+
+def teacher_match(session: Session, t_ms: int, met: Iterable[int] = ()) -> dict[str, Any]:
     """Ask the trained robot, in work mode, for its move in each of the 16 line states
-    and hold it against the built-in teacher's: how many states a rule decides, in how
-    many the rule's move is the teacher's, and of the states the teacher met in training
-    (``met``, seen-masks) how many the robot answers as the teacher did."""
+    (in PROBE_ORDER) and hold it against the built-in teacher's: how many states a rule
+    decides, in how many the rule's move is the teacher's, and of the states the teacher
+    met in training (``met``, seen-masks) how many the robot answers as the teacher did,
+    and which it does not (``differing``, seen-masks)."""
     teacher = EdgeFollower()
     met = set(met)
     session.set_mode(Mode.WORK)
-    by_rule = same = same_met = 0
-    for mask in range(16):
+    by_rule = same = 0
+    differing = []
+    for mask in PROBE_ORDER:
         adc = tuple(PROBE_DARK if mask >> k & 1 else PROBE_LIGHT for k in range(4))
         t_ms += 1000  # a new state each time, a timeout apart: no hold carries over
         drive = session.tick(Observation(t_ms, adc, (0.0, 0.0, 0.0), 0.0, 0.0, (0.0, 0.0)))  # type: ignore[arg-type]
-        if drive.source == Source.HYPOTHESIS:
-            by_rule += 1
-            agree = drive.action == Action[teacher(adc)]  # type: ignore[arg-type]
-            same += agree
-            same_met += agree and mask in met
-    return {"states": 16, "by_rule": by_rule, "same": same, "met": len(met), "same_met": same_met}
+        agree = drive.source == Source.HYPOTHESIS and drive.action == Action[teacher(adc)]  # type: ignore[arg-type]
+        by_rule += drive.source == Source.HYPOTHESIS
+        same += agree
+        if mask in met and not agree:
+            differing.append(mask)
+    return {"states": 16, "by_rule": by_rule, "same": same, "met": len(met), "same_met": len(met) - len(differing),
+            "differing": sorted(differing)}
 
 
 def variant_json(variant: Variant) -> dict[str, Any]:

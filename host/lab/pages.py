@@ -472,7 +472,8 @@ def _page(plan: Plan, runs: dict[str, list[dict[str, Any]]], fig_dir: Path, base
         "",
     ]
     lines += ["Whether the robot moves as the teacher: its move in each of the 16 line states, asked in work "
-              "mode after training, against the teacher's (medians over the seeds):", "",
+              "mode after training (the lost state last, after the line has been seen, as the teacher meets "
+              "it), against the teacher's (medians over the seeds):", "",
               table(teacher_rows(teacher),
                     head + ("(+)examples", "(+)hypotheses", "states a rule decides", "states the teacher met",
                             "of those, moved as the teacher", "runs moving as the teacher in every state it met")),

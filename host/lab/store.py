@@ -46,8 +46,10 @@ def _canonical_result(result: dict[str, Any]) -> dict[str, Any]:
 def is_current(result: dict[str, Any]) -> bool:
     """Whether a stored run was judged as runs are judged now: under DESIGN section 5 as
     it stands (``result_v1`` beside it), each start on a robot of its own
-    (``evaluation.start_seeds``)."""
-    return "result_v1" in result and "start_seeds" in result.get("evaluation", {})
+    (``evaluation.start_seeds``), and in teacher mode probed as the teacher met the
+    states (the lost state last; ``teacher_match.differing`` names the others)."""
+    judged = "result_v1" in result and "start_seeds" in result.get("evaluation", {})
+    return judged and (result.get("mode") != "teacher" or "differing" in result.get("teacher_match", {}))
 
 
 class RunStore:

@@ -114,11 +114,45 @@ def test_teacher_match_counts_the_states_moved_as_the_teacher(tmp_path: Path) ->
         sees = tuple(bool(mask >> k & 1) for k in range(4))
         adc = tuple(900 if s else 100 for s in sees)
         rules.append(make_word(sensor_vector(sees), Action[teacher(adc)]))  # type: ignore[arg-type]
-    no_training = {"met": 0, "same_met": 0}
+    no_training = {"met": 0, "same_met": 0, "differing": []}
     assert _probe_with_rules(tmp_path, rules) == {"states": 16, "by_rule": 16, "same": 16, **no_training}
     wrong = rules[:5] + [(rules[5] & ~0xF) | (0x1 if rules[5] & 0xF != 0x1 else 0x2)] + rules[6:]
     assert _probe_with_rules(tmp_path, wrong) == {"states": 16, "by_rule": 16, "same": 15, **no_training}
     assert _probe_with_rules(tmp_path, []) == {"states": 16, "by_rule": 0, "same": 0, **no_training}
+
+
+def test_the_lost_state_is_probed_as_the_teacher_met_it_after_the_line(tmp_path: Path) -> None:
+    """With the memory pair ``sighted`` the lost state the teacher meets is "lost, the line
+    seen since the start": probed first, before any line state, it would be another one."""
+    from protocol import Action
+    from protocol.words import make_word, memory_pair, sensor_vector
+    from host.lab.experiment import PROBE_ORDER
+
+    assert PROBE_ORDER[-1] == 0 and sorted(PROBE_ORDER) == list(range(16))
+    teacher = EdgeFollower()
+    lost_seen = make_word(sensor_vector((False,) * 4) | memory_pair(1, True), Action[teacher((100,) * 4)])  # type: ignore[arg-type]
+    lost_unseen = make_word(sensor_vector((False,) * 4) | memory_pair(1, False), Action["B"])
+    sees_2 = make_word(sensor_vector((False, True, False, False)) | memory_pair(1, True),
+                       Action[teacher((100, 900, 100, 100))])  # type: ignore[arg-type]
+    from host.runtime import flasher
+    from host.lab.experiment import teacher_match
+    from host.runtime.firmware_process import InProcessFirmware
+    from host.runtime.kb_tools import write_kb
+    from host.runtime.session import KbSnapshot, Session
+
+    with InProcessFirmware(tmp_path / "probe.flash") as link:
+        flasher.upload(link, RunSpec(seed=3, variant="default").firmware_config())
+        write_kb(link, KbSnapshot(examples_pos=(lost_seen, lost_unseen, sees_2)), save=False)
+        track = load_track(RING)
+        m = teacher_match(Session(link, LineWorld(track), track), 0, met=(0, 2))
+    assert m["same_met"] == m["met"] == 2 and m["differing"] == []
+
+
+def test_a_default_robot_taught_on_corners_moves_as_the_teacher_in_every_state_it_met() -> None:
+    r = run_experiment(RunSpec(seed=1, track="corners", mode="teacher"), where="inprocess")
+    m = r["teacher_match"]
+    assert m["met"] >= 8 and m["same_met"] == m["met"] and m["differing"] == [], m
+    assert r["result"] == "good" and r["evaluation"]["lap_time_ratio"] <= 1.1
 
 
 def test_a_teacher_run_reports_its_match() -> None:
