@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import statistics
 import subprocess
 import sys
@@ -52,7 +53,13 @@ from host.runtime.transports.pty import PtyPort
 
 CONTROL_HZ = 100
 #: Default runs timed for ``run_wall_s`` (each takes seconds; the pty figure has more).
-RUN_REPEATS = 3
+#: Five, not three: on a shared 2-core machine one run in three can take a third longer.
+RUN_REPEATS = 5
+#: Runs of the timed sweep (seeds 1..N): enough that one slow stretch of the machine
+#: does not decide the rate.
+SWEEP_RUNS = 16
+#: Additions of the pure-Python reference loop (``reference_loop_ms``).
+REFERENCE_ADDS = 3_000_000
 
 
 def _median_rate(samples: list[float]) -> float:
@@ -273,6 +280,21 @@ def codec_us(n: int = 20000) -> dict[str, float]:
     return {k: round(v, 2) for k, v in out.items()}
 
 
+def reference_loop_ms(repeats: int = 5) -> float:
+    """The fastest of ``repeats`` timings of a fixed pure-Python loop, in ms: how fast this
+    machine ran Python just then.  Taken at the start and at the end of the bench, it
+    shows whether the machine kept its speed while the other figures were measured (a
+    shared machine may not)."""
+    best = math.inf
+    for _ in range(repeats):
+        t = time.perf_counter()
+        total = 0
+        for i in range(REFERENCE_ADDS):
+            total += i
+        best = min(best, time.perf_counter() - t)
+    return round(best * 1e3, 1)
+
+
 def _timed(fn: Callable[[], Any]) -> float:
     t0 = time.perf_counter()
     fn()
@@ -285,6 +307,8 @@ def run_bench(quick: bool = False, log: Callable[[str], None] = print, track: st
     ticks = 500 if quick else 3000
     repeats = 1 if quick else 5
     results: dict[str, Any] = {}
+    log("reference loop ...")
+    start_ms = reference_loop_ms(1 if quick else 5)
     with tempfile.TemporaryDirectory() as tmp:
         log("lockstep over a pty (firmware in its own process) ...")
         with FirmwareProcess(Path(tmp) / "pty.flash") as link:
@@ -343,11 +367,12 @@ def run_bench(quick: bool = False, log: Callable[[str], None] = print, track: st
         log("AVR tick over a default run (C firmware in simavr) ...")
         results.update(avr_tick_figures(spec))
     log("sweep with 2 jobs ...")
-    n = 2 if quick else 8
+    n = 2 if quick else SWEEP_RUNS
     specs = seed_specs(dataclasses.replace(spec), range(1, n + 1))
     wall = _timed(lambda: map_runs(specs, 2))
     results["sweep_runs"] = n
     results["sweep_runs_per_min"] = round(n / wall * 60, 1)
+    results["reference_loop_ms"] = [start_ms, reference_loop_ms(1 if quick else 5)]
     return results
 
 
@@ -377,6 +402,8 @@ def format_bench(r: dict[str, Any]) -> str:
         (f"one default djsm run, wall s (median of {RUN_REPEATS})", r["run_wall_s"]),
         (f"djsm sweep --jobs 2, runs/min ({r['sweep_runs']} runs)", r["sweep_runs_per_min"]),
         ("bytes per control tick (both directions)", r["bytes_per_tick"]),
+        *([(f"reference: {REFERENCE_ADDS:,} Python additions, ms (at start / at end)",
+            " / ".join(str(v) for v in r["reference_loop_ms"]))] if "reference_loop_ms" in r else []),
         ("link utilisation at 115200 baud, 100 Hz (busier direction)", f"{r['link_utilisation_115200'] * 100:.1f} %"),
     ]
     if "avr_tick_p99_us" in r:

@@ -32,3 +32,6 @@ def test_bench_json_has_every_figure(tmp_path: Path) -> None:
     sizes = [row["examples"] for row in data["closure_cost"]]
     assert sizes == sorted(sizes) and len(sizes) >= 3
     assert "lockstep ticks/s over a pty" in p.stdout
+    # The machine's speed at the start and at the end, so a slow stretch shows.
+    start_ms, end_ms = data["reference_loop_ms"]
+    assert start_ms > 0 and end_ms > 0 and "Python additions, ms (at start / at end)" in p.stdout
