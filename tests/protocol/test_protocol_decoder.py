@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 
 from protocol import FrameDecoder, Homed, Ping, SetMode, encode_message
 from protocol.limits import MAX_BODY_SIZE, MAX_ENCODED_SIZE, MIN_BODY_SIZE
+from crc_reference import ref_crc16
 
 SETTINGS = settings(derandomize=True, database=None, deadline=None, max_examples=200)
 
@@ -21,17 +22,6 @@ CAUSES = ("too_short", "too_long", "bad_cobs", "bad_crc")
 
 
 # --- independent reference ------------------------------------------------------------
-
-
-def ref_crc16(data: bytes) -> int:
-    crc = 0xFFFF
-    for byte in data:
-        for i in range(7, -1, -1):
-            feedback = ((crc >> 15) & 1) ^ ((byte >> i) & 1)
-            crc = (crc << 1) & 0xFFFF
-            if feedback:
-                crc ^= 0x1021
-    return crc
 
 
 def ref_cobs_decode(enc: bytes) -> bytes | None:

@@ -39,23 +39,12 @@ from protocol import (
     encode_payload,
 )
 from protocol.frame import build_body, parse_body
+from crc_reference import ref_crc16
 
 SETTINGS = settings(derandomize=True, database=None, deadline=None, max_examples=200)
 
 
 # --- independent references -------------------------------------------------------
-
-
-def ref_crc16(data: bytes) -> int:
-    """CRC-16/IBM-3740 one bit at a time: poly 0x1021, init 0xFFFF, MSB first, xorout 0."""
-    crc = 0xFFFF
-    for byte in data:
-        for i in range(7, -1, -1):
-            feedback = ((crc >> 15) & 1) ^ ((byte >> i) & 1)
-            crc = (crc << 1) & 0xFFFF
-            if feedback:
-                crc ^= 0x1021
-    return crc
 
 
 def ref_cobs_decode(enc: bytes) -> bytes:
