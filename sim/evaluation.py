@@ -144,6 +144,30 @@ class StartResult:
     reason: str
 
 
+class JudgedStart:
+    """One start driven a tick at a time and watched by ``judges`` (several definitions
+    judge the one same drive): made, the world is at ``pose`` (``seed`` reseeds its
+    sensor noise; None: the stream goes on); while not ``done`` the caller gets its
+    controller's PWM for ``observation`` and hands it to :meth:`step`.  The loop is the
+    caller's, so that one caller can drive several starts in step."""
+
+    def __init__(self, world: LineWorld, pose: Pose, judges: Sequence[StartJudge], seed: int | None = None) -> None:
+        self.world = world
+        self.judges = tuple(judges)
+        self.observation = world.reset(seed=seed, pose=pose)
+        for judge in self.judges:
+            judge.update(self.observation)
+
+    @property
+    def done(self) -> bool:
+        return all(judge.done for judge in self.judges)
+
+    def step(self, pwm_left: int, pwm_right: int) -> None:
+        self.observation = self.world.step(pwm_left, pwm_right)
+        for judge in self.judges:
+            judge.update(self.observation)
+
+
 def judge_start(
     world: LineWorld,
     controller: Controller,
@@ -153,14 +177,9 @@ def judge_start(
 ) -> None:
     """Reset the world to pose, then controller -> step -> judges until every judge has
     decided: several definitions judge the one same drive."""
-    observation = world.reset(seed=seed, pose=pose)
-    for judge in judges:
-        judge.update(observation)
-    while not all(judge.done for judge in judges):
-        pwm_left, pwm_right = controller(observation)
-        observation = world.step(pwm_left, pwm_right)
-        for judge in judges:
-            judge.update(observation)
+    start = JudgedStart(world, pose, judges, seed)
+    while not start.done:
+        start.step(*controller(start.observation))
 
 
 def result_of(judge: StartJudge) -> StartResult:

@@ -20,7 +20,7 @@ from typing import Any
 from protocol import FirmwareConfig
 from sim import LineWorld, Observation, Track
 from sim.track import Pose
-from sim.evaluation import (V1, V2, Criteria, StartJudge, evaluation_starts, result_of,
+from sim.evaluation import (V1, V2, Criteria, JudgedStart, StartJudge, evaluation_starts, result_of,
                             teacher_two_lap_seconds)
 
 #: A start passes condition 3 when at least this share of its ticks the knowledge base drove.
@@ -54,9 +54,10 @@ def time_limit_s(track: Track, config: FirmwareConfig, criteria: Criteria = V2) 
 
 
 class StartInProgress:
-    """One start of DESIGN section 5 under both definitions, driven a tick at a time:
-    what :func:`sim.evaluation.judge_start` does in one loop, with the loop left to the
-    caller, so that one host can drive several starts in step (host.lab.starts).
+    """One start of DESIGN section 5 under both definitions, driven a tick at a time
+    (:class:`sim.evaluation.JudgedStart` with the judges of V2 and V1), the ticks the
+    knowledge base drove counted, so that one host can drive several starts in step
+    (host.lab.starts).
 
     Made, the world is at the start pose (``seed`` reseeds its sensor noise; None: the
     stream goes on); while not ``done``, the caller asks its controller for
@@ -66,27 +67,26 @@ class StartInProgress:
         track = world.track
         limit, limit_v1 = time_limit_s(track, config, V2), time_limit_s(track, config, V1)
         self.limit = limit
-        self.world = world
         self.judge = StartJudge(track, limit, on_line_progress=V2.on_line_progress)
         self.judge_v1 = StartJudge(track, limit_v1, on_line_progress=V1.on_line_progress)
+        self.start = JudgedStart(world, pose, (self.judge, self.judge_v1), seed)
         self.ticks = 0  # ticks of the start under V2
         self.learned = 0  # ... of them the knowledge base drove
-        self.observation = world.reset(seed=seed, pose=pose)
-        self.judge.update(self.observation)
-        self.judge_v1.update(self.observation)
 
     @property
     def done(self) -> bool:
-        return self.judge.done and self.judge_v1.done
+        return self.start.done
+
+    @property
+    def observation(self) -> Observation:
+        return self.start.observation
 
     def advance(self, left: int, right: int, learned: bool) -> None:
         """The controller's answer to ``observation``: one step of the world, judged."""
         if not self.judge.done:
             self.ticks += 1
             self.learned += learned
-        self.observation = self.world.step(left, right)
-        self.judge.update(self.observation)
-        self.judge_v1.update(self.observation)
+        self.start.step(left, right)
 
     def result(self) -> dict[str, Any]:
         """The start's JSON."""

@@ -40,8 +40,8 @@ from sim.evaluation import OFF_LINE_WIDTHS, V1, V2, evaluation_starts
 from host.errors import LinkError, UsageError
 from host.lab.evaluation import evaluate_controller, evaluation_block, teacher_seconds, time_limit_s, verdicts
 from host.lab.presets import DEFAULT, Variant, parse_variant, variant_of_bits
-from host.lab.starts import StartRobots, TickCallback, controller_of, run_starts, side_by_side, start_jobs, \
-    start_seeds
+from host.lab.starts import StartRobots, TickCallback, controller_of, is_watched, run_starts, side_by_side, \
+    start_jobs, start_seeds
 from host.runtime import flasher
 from host.runtime.firmware_process import STARTED_HERE, firmware_link
 from host.runtime.kb_tools import kb_json
@@ -364,7 +364,7 @@ def run_experiment(spec: RunSpec, where: str = "subprocess", flash: str | None =
         flash = flash or (str(Path(tmp) / "robot.flash") if where in STARTED_HERE else None)
         # The starts' robots are spawned first: their imports then overlap the run's own
         # robot's start-up and config upload, not training's lockstep, which they slowed.
-        robots = start_robots_ahead(where, Path(tmp), track, on_tick is not None or attach is not None)
+        robots = start_robots_ahead(where, Path(tmp), track, is_watched(on_tick, attach))
         if robots is not None:
             stack.enter_context(robots)
         link = stack.enter_context(firmware_link(where, flash, attach, avr_stats))

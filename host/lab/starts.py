@@ -178,6 +178,12 @@ class StartRobots:
         self.close()
 
 
+def is_watched(on_tick: TickCallback | None, attach: Callable[[Link], None] | None) -> bool:
+    """Whether something in this process watches every tick of a run (a log, a
+    dashboard): then its starts run here, one after the other."""
+    return on_tick is not None or attach is not None
+
+
 def side_by_side(where: str, starts: int, watched: bool) -> bool:
     """Whether the starts of a run on ``where`` run side by side (see the module's table)."""
     return starts > 1 and where in SIDE_BY_SIDE and not watched
@@ -207,8 +213,7 @@ def run_starts(jobs: Sequence[StartJob], on_tick: TickCallback | None = None,
     Side by side where the firmware is its own process and nothing watches the ticks
     (the watchers live in this process), on ``robots`` when they were started ahead;
     otherwise one after the other."""
-    watched = on_tick is not None or attach is not None
-    if side_by_side(jobs[0].where, len(jobs), watched):
+    if side_by_side(jobs[0].where, len(jobs), is_watched(on_tick, attach)):
         if robots is not None:
             done = run_in_halves(jobs, robots.reset())
         else:

@@ -45,7 +45,8 @@ def _trained(path: Path, seed: int) -> int:
     fw = InProcessFirmware(path)
     try:
         hello = flasher.upload(fw.link, FirmwareConfig(seed=seed, target="P2"))
-        fw.link.command(KbWrite(KbTable.POS_EXAMPLES, (make_word(sensor_vector((False, True, False, False)), 1 + seed % 4),)))
+        word = make_word(sensor_vector((False, True, False, False)), 1 + seed % 4)
+        fw.link.command(KbWrite(KbTable.POS_EXAMPLES, (word,)))
         fw.link.command(KbSave())
     finally:
         fw.__exit__()
