@@ -138,12 +138,6 @@ class FirmwareProcess:
         self.proc.send_signal(RESET_SIGNAL)
         return self.boot()
 
-    def terminate(self) -> None:
-        """Ask the process to stop (SIGTERM), not waiting for it: :meth:`stop` then waits.
-        Stopping several, all are asked first, so that they wind down side by side."""
-        if self.proc is not None and self.proc.poll() is None:
-            self.proc.terminate()
-
     def stop(self) -> int | None:
         """Stop the process (SIGTERM, then SIGKILL) and close the pty; return its exit code."""
         code = None
@@ -245,11 +239,6 @@ class FirmwareRack:
             raise FirmwareProcessError("reset before every board of the rack had booted")
         self.proc.send_signal(RESET_SIGNAL)
         return self.boot()
-
-    def terminate(self) -> None:
-        """Ask the rack to stop, not waiting for it (as :meth:`FirmwareProcess.terminate`)."""
-        if self.proc is not None and self.proc.poll() is None:
-            self.proc.terminate()
 
     def stop(self) -> int | None:
         """Stop every board (SIGTERM, then SIGKILL) and close the ptys; the rack's exit code."""
