@@ -128,6 +128,8 @@ def main(argv: Sequence[str] | None = None, prog: str = "python -m firmware_mode
     name, port, flash = boards[0]
     code = _serve(name, port, flash, spin_s, others, "firmware[1]" if others else "firmware")
     for pid in others:
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(pid, signal.SIGTERM)  # this board has stopped, whyever: so does the rack
         _, status = os.waitpid(pid, 0)
         code = code or os.waitstatus_to_exitcode(status)
     return code
@@ -171,6 +173,18 @@ def _serve(name: str, port: serial.SerialBase, flash_path: str, spin_s: float, o
 
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, on(stop))
+    if others:
+        # A rack is its boards together: one that ends (a bad flash file, its port gone)
+        # stops the others, so that the host sees the rack end with that board's error.
+        def board_ended(_signum: int, _frame: object) -> None:
+            stop.append(signal.SIGCHLD)
+            for pid in others:
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(pid, signal.SIGTERM)
+
+        signal.signal(signal.SIGCHLD, board_ended)
+        if any(os.waitid(os.P_PID, pid, os.WEXITED | os.WNOHANG | os.WNOWAIT) for pid in others):
+            board_ended(signal.SIGCHLD, None)  # it ended before the handler was there
     # Installed before the first boot: a host that saw HELLO may pull the pin.
     signal.signal(RESET_SIGNAL, on(reset))
     size_before = os.path.getsize(flash_path) if os.path.isfile(flash_path) else None
@@ -196,7 +210,12 @@ def _serve(name: str, port: serial.SerialBase, flash_path: str, spin_s: float, o
         return 0
     finally:
         port.close()
-    why = f"by {signal.Signals(stop[0]).name}" if stop else "(the host went away)"
+    if not stop:
+        why = "(the host went away)"
+    elif stop[0] == signal.SIGCHLD:
+        why = "(another board of the rack stopped)"
+    else:
+        why = f"by {signal.Signals(stop[0]).name}"
     _say(who, f"stopped {why}; flash file {flash_path} kept")
     return 0
 

@@ -106,6 +106,21 @@ def test_a_stopped_rack_leaves_no_board_running(tmp_path: Path) -> None:
     assert all((tmp_path / name).stat().st_size > 0 for name in ("a.flash", "b.flash", "c.flash"))
 
 
+@pytest.mark.parametrize("bad", [0, 1], ids=["first board", "a forked board"])
+def test_a_board_that_cannot_boot_stops_the_rack_with_its_error(tmp_path: Path, bad: int) -> None:
+    from host.errors import FirmwareProcessError
+
+    flashes = [tmp_path / "a.flash", tmp_path / "b.flash"]
+    flashes[bad].mkdir()  # a directory is no flash file
+    rack = FirmwareRack(flashes)
+    rack.spawn()
+    started = time.monotonic()
+    with pytest.raises(FirmwareProcessError, match=f"exited at boot: .*{flashes[bad].name}"):
+        rack.boot()
+    assert time.monotonic() - started < 10, "not the boot timeout: the rack stopped at once"
+    assert rack.proc is None and rack.ptys == []
+
+
 def test_a_reset_before_the_rack_booted_is_refused(tmp_path: Path) -> None:
     from host.errors import FirmwareProcessError
 
