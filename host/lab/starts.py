@@ -249,18 +249,13 @@ def run_in_step(jobs: Sequence[StartJob], links: Sequence[Link]) -> list[dict[st
         world, session = _working(job, link)
         pose = evaluation_starts(job.track)[job.index]
         runs.append((session, StartInProgress(world, job.config, pose, job.seed)))
-    # Each robot's next SENSORS goes out as soon as its world has stepped, before the
-    # host turns to the next robot: every robot then computes while the host does the
-    # others' work, not only while the host waits.
-    active = [(session, start, session.begin_tick(start.observation)) for session, start in runs if not start.done]
+    active = [run for run in runs if not run[1].done]
     while active:
-        going = []
-        for session, start, tick in active:
+        ticks = [session.begin_tick(start.observation) for session, start in active]
+        for (session, start), tick in zip(active, ticks):
             drive = session.finish_tick(tick)
             start.advance(drive.pwm_left, drive.pwm_right, drive.source == Source.HYPOTHESIS)
-            if not start.done:
-                going.append((session, start, session.begin_tick(start.observation)))
-        active = going
+        active = [run for run in active if not run[1].done]
     done = []
     for session, start in runs:
         session.set_mode(Mode.IDLE)
