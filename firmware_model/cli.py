@@ -127,9 +127,8 @@ def main(argv: Sequence[str] | None = None, prog: str = "python -m firmware_mode
         port.close()
     name, port, flash = boards[0]
     code = _serve(name, port, flash, spin_s, others, "firmware[1]" if others else "firmware")
+    _signal_all(others, signal.SIGTERM)  # this board has stopped, whyever: so does the rack
     for pid in others:
-        with contextlib.suppress(ProcessLookupError):
-            os.kill(pid, signal.SIGTERM)  # this board has stopped, whyever: so does the rack
         _, status = os.waitpid(pid, 0)
         code = code or os.waitstatus_to_exitcode(status)
     return code
@@ -166,9 +165,7 @@ def _serve(name: str, port: serial.SerialBase, flash_path: str, spin_s: float, o
     def on(seen: list[int]) -> Callable[[int, object], None]:
         def handler(signum: int, _frame: object) -> None:
             seen.append(signum)
-            for pid in others:
-                with contextlib.suppress(ProcessLookupError):
-                    os.kill(pid, signum)
+            _signal_all(others, signum)
         return handler
 
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -178,9 +175,7 @@ def _serve(name: str, port: serial.SerialBase, flash_path: str, spin_s: float, o
         # stops the others, so that the host sees the rack end with that board's error.
         def board_ended(_signum: int, _frame: object) -> None:
             stop.append(signal.SIGCHLD)
-            for pid in others:
-                with contextlib.suppress(ProcessLookupError):
-                    os.kill(pid, signal.SIGTERM)
+            _signal_all(others, signal.SIGTERM)
 
         signal.signal(signal.SIGCHLD, board_ended)
         if any(os.waitid(os.P_PID, pid, os.WEXITED | os.WNOHANG | os.WNOWAIT) for pid in others):
@@ -218,6 +213,13 @@ def _serve(name: str, port: serial.SerialBase, flash_path: str, spin_s: float, o
         why = f"by {signal.Signals(stop[0]).name}"
     _say(who, f"stopped {why}; flash file {flash_path} kept")
     return 0
+
+
+def _signal_all(pids: list[int], signum: int) -> None:
+    """Send ``signum`` to each of the rack's other boards still running."""
+    for pid in pids:
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(pid, signum)
 
 
 def _say(who: str, text: str) -> None:

@@ -304,8 +304,9 @@ def teacher_match(session: Session, t_ms: int, met: Iterable[int] = ()) -> dict[
         adc = tuple(PROBE_DARK if mask >> k & 1 else PROBE_LIGHT for k in range(4))
         t_ms += 1000  # a new state each time, a timeout apart: no hold carries over
         drive = session.tick(Observation(t_ms, adc, (0.0, 0.0, 0.0), 0.0, 0.0, (0.0, 0.0)))  # type: ignore[arg-type]
-        agree = drive.source == Source.HYPOTHESIS and drive.action == Action[teacher(adc)]  # type: ignore[arg-type]
-        by_rule += drive.source == Source.HYPOTHESIS
+        ruled = drive.source == Source.HYPOTHESIS
+        agree = ruled and drive.action == Action[teacher(adc)]  # type: ignore[arg-type]
+        by_rule += ruled
         same += agree
         if mask in met and not agree:
             differing.append(mask)

@@ -231,14 +231,14 @@ class Session:
         detail = f" for t_ms={t_ms}"
         reply = self.link.finish_request(pending.request, "DRIVE", detail)
         for _ in range(MAX_RECOVERIES_PER_TICK):
-            if isinstance(reply, Drive) and self._reboot_sign is None and not self._forgot_mode(reply):
+            if self._answered(reply):
                 break
             if self._reboot_sign is None:
                 self._reboot_sign = "idle"
             self._recover(t_ms)
             reply = self.link.request(msg, match, "DRIVE", detail)
         else:
-            if not (isinstance(reply, Drive) and self._reboot_sign is None and not self._forgot_mode(reply)):
+            if not self._answered(reply):
                 raise LinkError(f"the firmware rebooted {MAX_RECOVERIES_PER_TICK + 1} times during the tick at "
                                 f"t_ms={t_ms}; gave up on it")
         assert isinstance(reply, Drive)
@@ -252,6 +252,11 @@ class Session:
             self.go_home(t_ms)
         self._follow(t_ms)
         return reply
+
+    def _answered(self, reply: Message) -> bool:
+        """Whether ``reply`` is the tick's DRIVE from the robot of this session: no reboot
+        seen, the mode it was given still kept."""
+        return isinstance(reply, Drive) and self._reboot_sign is None and not self._forgot_mode(reply)
 
     def _forgot_mode(self, drive: Drive) -> bool:
         """A DRIVE from an idle robot in a session that has it learning or working."""
