@@ -21,8 +21,10 @@ from .crc import crc16
 from .errors import FrameError
 from .limits import MAX_BODY_SIZE, MIN_BODY_SIZE
 from .messages import Message, decode_payload, encode_payload
+from .records import quick_init
 
 
+@quick_init
 @dataclasses.dataclass(frozen=True, slots=True)
 class Frame:
     """One checked frame body: its type, sequence number and raw payload."""

@@ -21,6 +21,7 @@ import construct as cs
 from .enums import Action, HomeReason, KbTable, Mode, MsgType, NackCode, Source
 from .errors import MessageError
 from .limits import ADC_MAX, MAX_CFG_CHUNK, MAX_CFG_READ, MAX_KB_ITEMS, PWM_MAX
+from .records import quick_init
 
 M = TypeVar("M", bound="Message")
 
@@ -122,6 +123,7 @@ def _register(type_code: MsgType, *fields: Any) -> Any:
     declared = cs.Struct(*fields, cs.Terminated)
 
     def wrap(cls: type[M]) -> type[M]:
+        quick_init(cls)
         cls.TYPE = type_code
         setattr(cls, "STRUCT", _Compiled(declared))
         cls._FIELDS = tuple(f.name for f in dataclasses.fields(cls))  # type: ignore[attr-defined]
