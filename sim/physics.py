@@ -137,11 +137,18 @@ class RobotPhysics:
         theta = (chassis.angle + math.pi) % (2.0 * math.pi) - math.pi
         return x, y, theta
 
-    def wheel_speeds(self) -> tuple[float, float]:
-        """Ground speeds of the left and right wheel contact points along the heading."""
+    def state(self) -> tuple[float, float, float, float, float]:
+        """(x, y, heading, left, right): the pose as :attr:`pose` gives it and the ground
+        speeds of the left and right wheel contact points along the heading.
+
+        One call per step reads each of pymunk's getters once (each is a call into its C
+        library); the arithmetic is that of the pose and the wheel speeds, in the same order.
+        """
         chassis = self._chassis
+        x, y = chassis.position
+        angle = chassis.angle
+        theta = (angle + math.pi) % (2.0 * math.pi) - math.pi
         vx, vy = chassis.velocity_at_local_point((0.0, 0.0))
-        heading = chassis.angle
-        forward = vx * math.cos(heading) + vy * math.sin(heading)
+        forward = vx * math.cos(angle) + vy * math.sin(angle)
         turn = chassis.angular_velocity * self._half_base
-        return forward - turn, forward + turn
+        return x, y, theta, forward - turn, forward + turn

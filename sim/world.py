@@ -8,8 +8,8 @@ the same sequence of calls give bit-identical observations.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from numbers import Integral
+from typing import NamedTuple
 
 from sim.config import WorldConfig
 from sim.errors import ConfigError, DriveError, PoseError
@@ -27,9 +27,12 @@ _STUCK_MIN_SPEED_MPS = 0.02
 _STUCK_SPEED_RATIO = 0.5
 
 
-@dataclass(frozen=True, slots=True)
-class Observation:
-    """What the world looks like after a reset, teleport or step (see LineWorld)."""
+class Observation(NamedTuple):
+    """What the world looks like after a reset, teleport or step (see LineWorld).
+
+    A named tuple: one is made every simulated step, and a tuple is made in a quarter
+    of the time of a frozen dataclass; it is read-only all the same.
+    """
 
     t_ms: int
     adc: tuple[int, int, int, int]
@@ -171,9 +174,8 @@ class LineWorld:
         return x, y, theta
 
     def _observe(self) -> Observation:
-        x, y, theta = self._physics.pose
+        x, y, theta, ground_left, ground_right = self._physics.state()
         self._progress.update(x, y)
-        ground_left, ground_right = self._physics.wheel_speeds()
         motors = self._motors
         driven = max(abs(motors.left_mps), abs(motors.right_mps))
         slip = max(abs(motors.left_mps - ground_left), abs(motors.right_mps - ground_right))
