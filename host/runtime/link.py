@@ -219,11 +219,14 @@ class Link:
         pending.clear()
         return None
 
-    def _await(self, match: Callable[[Message], bool], timeout: float, on_loss: bool) -> tuple[Message | None, str]:
+    def _await(self, match: Callable[[Message], bool], timeout: float, on_loss: bool,
+               losses: int | None = None) -> tuple[Message | None, str]:
         """Wait for a message ``match`` accepts: (it, "reply"), or (None, "timeout"), or,
-        with ``on_loss``, (None, "loss") as soon as a sign of loss arrives instead."""
+        with ``on_loss``, (None, "loss") as soon as a sign of loss arrives instead, or
+        has arrived since the count of signs was ``losses`` (default: now)."""
         deadline = time.monotonic() + timeout
-        losses = self._losses
+        if losses is None:
+            losses = self._losses
         while True:
             msg = self._take(match)
             if msg is not None:
@@ -271,7 +274,19 @@ class Link:
         """The reply to a request begun with :meth:`send_request`; LinkError as for
         :meth:`request` when the firmware stays silent."""
         match = pending.match
-        reply, tries, how = self._exchange(pending.msg, lambda _seq: match, self.fast_timeout(), pending.sent)
+        # The short path of every control tick: the reply is pending already or comes
+        # with the next read.  Its round trip is sampled as the first try's would be.
+        losses = self._losses
+        reply = self._take(match)
+        if reply is None and self.poll(wait=True):
+            reply = self._take(match)
+        if reply is not None:
+            self._sample_rtt(time.monotonic() - pending.sent)
+            return reply
+        # Anything else waits as a request does, resends included; a sign of loss that
+        # came with the short read (a damaged reply) still makes it resend at once.
+        reply, tries, how = self._exchange(pending.msg, lambda _seq: match, self.fast_timeout(), pending.sent,
+                                           losses)
         if reply is None:
             raise LinkError(f"no {what} from the firmware{detail} after {tries} tries {how} "
                             "(is it running and on this port?)")
@@ -314,11 +329,13 @@ class Link:
             raise NackError(f"firmware refused {msg.TYPE.name}: NACK {reply.code} ({name})", reply.code)
 
     def _exchange(self, msg: Message, matcher: Callable[[int], Callable[[Message], bool]],
-                  lossy_timeout: float, first_sent: float | None = None) -> tuple[Message | None, int, str]:
+                  lossy_timeout: float, first_sent: float | None = None,
+                  first_losses: int | None = None) -> tuple[Message | None, int, str]:
         """Send ``msg`` until a reply matches or the budget is spent: (reply or None,
         tries, how they went, for the sentence of a give-up).  ``matcher(seq)`` gives
         the match for the copy about to go out with ``seq``.  With ``first_sent`` the
-        first try went out then (:meth:`send_request`) and is only awaited here."""
+        first try went out then (:meth:`send_request`) and is only awaited here, a sign
+        of loss since the count was ``first_losses`` ending its wait."""
         budget = (self.retries + 1) * self.reply_timeout
         spent = 0.0
         tries = 0
@@ -344,7 +361,7 @@ class Link:
                 match = matcher(self.seq)
                 sent = time.monotonic()
                 self.send(msg)
-            reply, why = self._await(match, timeout, on_loss=True)
+            reply, why = self._await(match, timeout, on_loss=True, losses=first_losses if tries == 1 else None)
             if reply is not None:
                 if tries == 1:
                     self._sample_rtt(time.monotonic() - sent)

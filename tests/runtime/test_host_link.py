@@ -77,3 +77,30 @@ def test_command_ack_and_nack() -> None:
     with pytest.raises(NackError, match="NACK 8 \\(BUSY\\)") as info:
         link.command(SetMode(1))
     assert info.value.code == NackCode.BUSY
+
+
+def test_a_damaged_reply_to_a_request_begun_early_is_resent_at_once() -> None:
+    # The short path of finish_request reads once before the general path waits: a
+    # damaged reply in that read must still count as a sign of loss there, so the
+    # request is resent at once rather than waited out as silence (a timeout).
+    host, peer = memory_pair()
+    from protocol import FrameDecoder
+
+    dec = FrameDecoder()
+    answered: list[int] = []
+
+    def pump() -> None:
+        for f in dec.feed(peer.read(peer.in_waiting)):
+            wire = bytearray(encode_message(Pong(Ping.STRUCT.parse(f.payload).nonce), len(answered)))
+            if not answered:
+                wire[2] ^= 0x40  # the first reply arrives damaged
+            answered.append(f.seq)
+            peer.write(bytes(wire))
+
+    link = Link(host, pump=pump, reply_timeout=5.0)
+    pending = link.send_request(Ping(11), lambda m: isinstance(m, Pong))
+    assert link.finish_request(pending, "PONG") == Pong(11)
+    s = link.stats
+    assert answered == [0, 1]
+    assert (s.dropped_frames, s.timeouts, s.retries) == (1, 0, 1)
+
