@@ -142,8 +142,9 @@ class Learner:
         #: When the robot lost sight of the line: the start of the approach from home, or
         #: (variant recover) of the lost state; NONE while a sensor sees the line.
         self.lost_t0 = NONE
-        self._nearest_key: tuple[int, int, int, int, int] | None = None
-        self._nearest_action = 0
+        #: The last answer of the knowledge base (:meth:`answer`) and what it was given for.
+        self._answer_key: tuple[int, int, int, int, int, int] | None = None
+        self._answer_value = (0, False)
         self.unknown_states = 0
         self.homes = 0
         self.last_t_ms = NONE
@@ -211,17 +212,12 @@ class Learner:
                 return drive
         if self.recover and lost:
             return self._recover(t_ms, learning)
-        action = self.decide(s)
+        action, embedded = self.answer(s)
         if action:
-            if self.closed and (self.hold_s == NONE or self.hold_action != action):
+            if self.closed and (embedded and (self.hold_s == NONE or self.hold_action != action)
+                                or not embedded and learning):
                 self._closed(s, action, t_ms)
             return self._drive(t_ms, action, Source.HYPOTHESIS)
-        if self.analogy == "always" or (self.analogy and mode == Mode.WORK):
-            action = self.nearest(s)
-            if action:
-                if self.closed and learning:
-                    self._closed(s, action, t_ms)
-                return self._drive(t_ms, action, Source.HYPOTHESIS)
         self.unknown_states += 1
         action = self.draw(s)
         self.hold_s, self.hold_action, self.hold_t0 = s, action, t_ms
@@ -437,21 +433,32 @@ class Learner:
             return embedded[self.rng.below(len(embedded))]
         return word_action(best_word) if best_word else 0
 
+    def answer(self, s: int) -> tuple[int, bool]:
+        """What the knowledge base answers in S: (action, True) from the embedded
+        (+)hypotheses (:meth:`decide`), else (action, False) from the nearest rule where
+        the variant infers one in this mode (``analogy``), else (0, False)."""
+        # A robot sits in one state for many ticks, and nothing changes the bases there:
+        # the last answer stands while S, the mode and the tables do.  A random conflict
+        # policy draws on every tick, so it is asked every time.
+        kb = self.kb
+        key = (s, self.mode, kb.hypotheses(Sign.POS).stamp, kb.hypotheses(Sign.NEG).stamp,
+               kb.examples(Sign.POS).stamp, kb.examples(Sign.NEG).stamp)
+        if key == self._answer_key:
+            return self._answer_value
+        action = self.decide(s)
+        value = (action, True)
+        if not action:
+            inferred = self.analogy == "always" or (self.analogy and self.mode == Mode.WORK)
+            value = (self.nearest(s) if inferred else 0, False)
+        if self.conflict != ConflictPolicy.RANDOM:
+            self._answer_key, self._answer_value = key, value
+        return value
+
     def nearest(self, s: int) -> int:
         """The action of the (+)hypothesis with the fewest sensor literals that S
         contradicts (ties to the oldest), skipping actions S makes invalid unless every
         move is; 0 if P(+) has no hypothesis (variant ``cases``: none answering, the
         nearest (+)example stands in)."""
-        # A robot in work mode sits in one uncovered state for many ticks, and nothing
-        # changes the bases there: the last answer stands while S and the tables do.
-        kb = self.kb
-        key = (s, kb.hypotheses(Sign.POS).stamp, kb.hypotheses(Sign.NEG).stamp, kb.examples(Sign.POS).stamp,
-               kb.examples(Sign.NEG).stamp)
-        if key != self._nearest_key:
-            self._nearest_key, self._nearest_action = key, self._nearest(s)
-        return self._nearest_action
-
-    def _nearest(self, s: int) -> int:
         invalid = self.invalid_bits(s)
         if all(invalid & action_bit(a) for a in self.moves):
             invalid = 0  # (-)knowledge that rules out everything says nothing here

@@ -34,10 +34,11 @@ WORD_BYTES = 2
 #: crossing: which sensors saw the line at the last tick in bits 0-3; crossing_hold: the
 #: side held in bit 4, the side the line grew on in bits 5-6), when the line
 #: was lost 4 (the approach from home, variant approach, or the lost state, variant
-#: recover: never both at once), the last nearest-rule answer (S 1, action 1), flags 1
-#: (mode, waiting for home, approaching, tables changed since that answer, the side where
-#: the line was last seen: also memory pair LL of variant side), and 1 more bit of flags
-#: for memory pair HH of variant sighted (the line seen since home).  The memory pairs
+#: recover: never both at once), the last answer of the knowledge base (S 1, action 1),
+#: flags 1 (mode, waiting for home, approaching, tables or mode changed since that
+#: answer, the side where the line was last seen: also memory pair LL of variant side),
+#: and 2 more bits of flags: memory pair HH of variant sighted (the line seen since
+#: home), and whether that answer was an embedded rule's or the nearest's.  The memory pairs
 #: are computed into the state on each tick, not stored: the word is two bytes anyway.
 LEARNER_STATE = 16
 #: Sensor hysteresis state: one "sees" flag per sensor.

@@ -5,7 +5,7 @@ from __future__ import annotations
 from firmware_model.knowledge import KnowledgeBase
 from firmware_model.learner import CROSSING_GAP_MS, Learner
 from firmware_model.variants import features_of
-from protocol import Action, Event, EventKind, FirmwareConfig, FEATURES, Home, Message, Mode, Sign, Source, feature_bits
+from protocol import Action, ConflictPolicy, Event, EventKind, FirmwareConfig, FEATURES, Home, Message, Mode, Sign, Source, feature_bits
 from protocol.features import BY_NAME
 from protocol.words import action_bit, make_word, sensor_vector
 
@@ -273,6 +273,32 @@ def test_analogy_answers_afresh_whenever_a_base_changes() -> None:
     pos.remove_at(1)
     assert learner.on_sensors(50, state).action == Action.L
 
+
+
+def test_the_answer_follows_the_mode_and_the_rules_in_the_same_state() -> None:
+    # The knowledge base's last answer is kept while the state, the mode and the tables
+    # stay: each of the three changing must give a fresh answer.
+    learner, _ = make(on('forward', 'closed', 'ban', 'goal', 'analogy'))
+    learner.kb.hypotheses(Sign.POS).append(make_word(0b00000001, Action.R))  # sensor 4 sees: R
+    state = adc(0, 1, 0, 0)  # sensor 2 sees: no rule embedded, R the nearest
+    learner.set_mode(Mode.WORK, 0)
+    assert (learner.on_sensors(10, state).source, learner.answer(sensor_vector((False, True, False, False)))) == (
+        Source.HYPOTHESIS, (Action.R, False))
+    learner.set_mode(Mode.LEARN_RL, 20)  # while learning, analogy infers nothing
+    assert learner.answer(sensor_vector((False, True, False, False))) == (0, False)
+    learner.kb.hypotheses(Sign.POS).append(make_word(0b00010000, Action.L))  # sensor 2 sees: L
+    assert learner.answer(sensor_vector((False, True, False, False))) == (Action.L, True)
+    learner.set_mode(Mode.WORK, 30)
+    assert learner.on_sensors(40, state).action == Action.L
+
+
+def test_a_random_conflict_policy_draws_on_every_tick() -> None:
+    learner, _ = make(on('forward'), conflict=ConflictPolicy.RANDOM)
+    learner.kb.hypotheses(Sign.POS).append(make_word(0b00010000, Action.L))  # sensor 2 sees: L
+    learner.kb.hypotheses(Sign.POS).append(make_word(0b00000100, Action.R))  # sensor 3 sees: R
+    learner.set_mode(Mode.WORK, 0)
+    actions = {learner.on_sensors(10 * i, adc(0, 1, 1, 0)).action for i in range(1, 41)}
+    assert actions == {Action.L, Action.R}  # one answer kept would drive one move only
 
 RECOVER = on('forward', 'closed', 'strict', 'ban', 'goal', 'approach', 'analogy', 'recover')
 
