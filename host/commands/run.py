@@ -136,14 +136,17 @@ def main(args: argparse.Namespace) -> int:
                 print(f"djsm run: {line}", file=sys.stderr, flush=True)
 
         with ExitStack() as stack:
-            ticks: list[TickCallback] = [log.on_tick]
             if not args.quiet:
                 log.subscribe(stack.enter_context(Dashboard()).apply)
+            # A log nothing reads (--no-log --quiet) is handed no tick and no link: a run
+            # with no watcher here evaluates its starts side by side (host.lab.starts).
+            ticks: list[TickCallback] = [log.on_tick] if log.watching else []
             if args.view:
                 from host.ui.view import WorldView  # pygame is optional: load it only when asked
 
                 ticks.append(stack.enter_context(WorldView(track, title=f"djsm run, seed {spec.seed}")).on_tick)
-            result = run_experiment(spec, where, args.flash, on_tick=_chain(ticks), attach=log.attach,
+            result = run_experiment(spec, where, args.flash, on_tick=_chain(ticks) if ticks else None,
+                                    attach=log.attach if log.watching else None,
                                     before_upload=compare if args.port or flash_size is not None else None)
         log.event("result", result=result)
         print(format_run_kb(result))

@@ -313,6 +313,15 @@ class SessionLog:
         None for a session logged to no file."""
         return None if isinstance(self._writer, _NoFile) else self._writer.path
 
+    @property
+    def watching(self) -> bool:
+        """Whether anything takes this log's records: a file, or a subscriber (a dashboard).
+
+        A run with nothing watching can skip the log's tick and taps altogether, and so
+        run its evaluation starts side by side (``host.lab.starts``).  An MCAP export
+        does not count of its own: it is made from the file, so without one there is none."""
+        return not isinstance(self._writer, _NoFile) or bool(self.subscribers)
+
     # --- writing ------------------------------------------------------------------------
 
     def _emit(self, record: Record, now: float) -> None:
@@ -368,7 +377,7 @@ class SessionLog:
 
     def _tap(self, direction: str, frame: Frame, msg: Message | None, robot: int = 0) -> None:
         if not self.subscribers and isinstance(self._writer, _NoFile):
-            return  # --no-log and no dashboard: nobody would see the record
+            return  # --no-log and no dashboard: nobody would see the record (watching, inlined: a frame's path)
         if robot != self._robot:
             # Another robot's frames follow (an evaluation start's, or the training's
             # again), each robot numbering its own.
@@ -441,7 +450,7 @@ class SessionLog:
     def on_tick(self, phase: str, session: Session, obs: Observation, drive: Drive) -> None:
         """``run_experiment``'s ``on_tick``: phase changes and the robot's pose."""
         if not self.subscribers and isinstance(self._writer, _NoFile):
-            return
+            return  # nobody watches (see watching, inlined: a tick's path)
         robot_ms = obs.t_ms
         if phase != self._phase or robot_ms < self._last_robot_ms:
             # A new phase, or a new evaluation start (the world's clock was reset).

@@ -7,11 +7,15 @@ import re
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 
 from host import cli
+from host.commands import run as run_command
+from host.lab import experiment
 from host.lab.presets import DEFAULT_PRESET, parse_variant
+from host.logs.reader import iter_records
 from host.runtime.firmware_process import firmware_link
 from paths import REPO, RING
 
@@ -193,3 +197,48 @@ def test_a_teacher_mode_run_prints_its_teacher_match(tmp_path: Path, capsys: pyt
     match = json.loads(out.read_text())["teacher_match"]
     assert (f"teacher match: a rule decides {match['by_rule']} of the {match['states']} line states, "
             f"{match['same']} of them with the teacher's move") in " ".join(capsys.readouterr().out.split())
+
+
+def _watchers_of_the_run(monkeypatch: pytest.MonkeyPatch) -> list[dict[str, Any]]:
+    """What ``djsm run`` hands ``run_experiment`` to watch the run (its ``on_tick`` and
+    ``attach``), one dict per run; the run itself is the real one."""
+    calls: list[dict[str, Any]] = []
+
+    def recording(*args: Any, **kwargs: Any) -> dict[str, Any]:
+        calls.append({"on_tick": kwargs.get("on_tick"), "attach": kwargs.get("attach")})
+        return experiment.run_experiment(*args, **kwargs)
+
+    monkeypatch.setattr(run_command, "run_experiment", recording)
+    return calls
+
+
+# In process, to be quick: what is checked is what the command hands over, wherever the firmware runs.
+_SHORT_RUN = ["run", "--track", RING, "--max-train-s", "5", "--inprocess"]
+
+
+def test_a_run_nothing_watches_hands_no_tick_to_anyone(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                      capsys: pytest.CaptureFixture[str]) -> None:
+    # Anything handed over would make the run watched, and its starts one after the other.
+    monkeypatch.chdir(tmp_path)
+    calls = _watchers_of_the_run(monkeypatch)
+    assert cli.main([*_SHORT_RUN, "--no-log", "--quiet", "--json", "run.json"]) == 0
+    assert calls == [{"on_tick": None, "attach": None}]
+    result = json.loads((tmp_path / "run.json").read_text())["result"]
+    assert re.search(rf"^result\s+{result}$", capsys.readouterr().out, re.M)  # the run ran and reported
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.json"]  # and no log anywhere
+
+
+@pytest.mark.parametrize("watcher", [["--log", "run.jsonl", "--quiet"], ["--no-log"]], ids=["log file", "dashboard"])
+def test_a_run_with_a_log_or_a_dashboard_hands_it_every_tick(watcher: list[str], tmp_path: Path,
+                                                             monkeypatch: pytest.MonkeyPatch,
+                                                             capsys: pytest.CaptureFixture[str]) -> None:
+    monkeypatch.chdir(tmp_path)
+    calls = _watchers_of_the_run(monkeypatch)
+    assert cli.main([*_SHORT_RUN, *watcher]) == 0
+    assert len(calls) == 1 and calls[0]["on_tick"] is not None and calls[0]["attach"] is not None
+    out = capsys.readouterr().out
+    if "--log" in watcher:
+        records = list(iter_records(tmp_path / "run.jsonl"))
+        assert any(r["rec"] == "pose" for r in records) and any(r["rec"] == "frame" for r in records)
+    else:
+        assert "evaluation start 4/4 t=" in out  # the dashboard's plain progress lines saw the ticks

@@ -224,6 +224,20 @@ def test_default_log_path_is_utc_stamped(tmp_path: Path) -> None:
     assert default_log_path("run", tmp_path, when) == tmp_path / "djsm-run-20240506T070809Z.jsonl.gz"
 
 
+def test_a_log_watches_when_a_file_or_a_subscriber_takes_its_records(tmp_path: Path) -> None:
+    with SessionLog(tmp_path / "w.jsonl", "run") as log:
+        assert log.watching  # a file takes every record
+    held = SessionLog(tmp_path / "held.jsonl", "run", hold=True)
+    assert held.watching  # its file is made later, but it will take them all
+    held.close()
+    nothing = SessionLog(None, "run", mcap_path=tmp_path / "x.mcap")
+    assert not nothing.watching  # no file, no subscriber: an MCAP is made from a file there is not
+    nothing.subscribe(lambda record: None)
+    assert nothing.watching  # a dashboard takes them
+    nothing.close()
+    assert not (tmp_path / "x.mcap").exists()
+
+
 def test_an_error_that_ends_a_session_is_logged(tmp_path: Path) -> None:
     with pytest.raises(RuntimeError):
         with SessionLog(tmp_path / "e.jsonl", "test"):
