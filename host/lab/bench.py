@@ -1,7 +1,10 @@
 """``djsm bench``: every speed figure of the project from one command.
 
-Each figure is a median over repeated measurements in this process.  The firmware is
-reached only through its public entry point (its own process on a pty, or
+Each figure is a median over repeated measurements in this process, but for
+``run_command_wall_s``: the default run as the command ``djsm run --no-log --quiet``,
+a process of its own, whose wall time is what a user waits for (Python's start-up and
+the teacher's laps, which ``run_wall_s`` pays once for all its runs, included).  The
+firmware is reached only through its public entry point (its own process on a pty, or
 ``firmware_model.boot`` on an in-memory port), so what is timed is what a user runs.
 Where the C firmware for the ATmega328P is built (``make firmware``), the cost of
 its control tick is counted in simulated CPU cycles by simavr over a whole training
@@ -40,7 +43,7 @@ from protocol.limits import BITS_PER_BYTE_8N1, DEFAULT_BAUD
 from protocol.words import make_word, sensor_vector
 from sim import LineWorld, load_track
 
-from host.errors import FirmwareProcessError, NackError
+from host.errors import FirmwareProcessError, HostError, NackError
 from host.lab.experiment import RunSpec, run_experiment
 from host.lab.sweep import map_runs, seed_specs
 from host.logs.writer import SessionLog
@@ -301,6 +304,33 @@ def _timed(fn: Callable[[], Any]) -> float:
     return time.perf_counter() - t0
 
 
+def run_command(spec: RunSpec) -> list[str]:
+    """``djsm run --no-log --quiet`` of ``spec``, with this interpreter.
+
+    ``python -m host.cli`` is the code of the ``djsm`` console script (``host.cli:main``,
+    pyproject.toml), so it needs no script on the PATH and cannot pick another
+    install's.  Every option of the spec is spelled out, so a quick bench's shorter
+    run or ``--track`` is the run timed here too."""
+    return [sys.executable, "-m", "host.cli", "run", "--no-log", "--quiet", "--seed", str(spec.seed),
+            "--target", spec.target, "--track", spec.track, "--variant", spec.variant, "--mode", spec.mode,
+            "--conflict", spec.conflict, "--max-train-s", repr(spec.max_train_s),
+            "--max-train-laps", repr(spec.max_train_laps or 0)]  # 0: no lap cap, as None is
+
+
+def run_command_wall_s(spec: RunSpec) -> float:
+    """Wall seconds of :func:`run_command` from its spawn to its exit: a whole process,
+    its Python start-up and the teacher's laps (cached in no earlier run) included."""
+    t0 = time.perf_counter()
+    p = subprocess.run(run_command(spec), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                       stderr=subprocess.PIPE, text=True)
+    wall = time.perf_counter() - t0
+    if p.returncode != 0:
+        said = p.stderr.strip().splitlines()
+        raise HostError(f"the timed `djsm run --no-log --quiet` failed (exit {p.returncode})"
+                        + (f": {said[-1]}" if said else ""))
+    return wall
+
+
 def run_bench(quick: bool = False, log: Callable[[str], None] = print, track: str | None = None) -> dict[str, Any]:
     """Every figure; ``quick`` shortens each measurement (for tests of the command),
     ``track`` replaces the default track of the timed runs."""
@@ -359,6 +389,9 @@ def run_bench(quick: bool = False, log: Callable[[str], None] = print, track: st
         spec = dataclasses.replace(spec, track=track)
     run_walls = [_timed(lambda: run_experiment(spec, where="subprocess")) for _ in range(1 if quick else RUN_REPEATS)]
     results["run_wall_s"] = round(statistics.median(run_walls), 2)
+    log("default runs as `djsm run --no-log --quiet`, each a process of its own ...")
+    command_walls = [run_command_wall_s(spec) for _ in range(1 if quick else RUN_REPEATS)]
+    results["run_command_wall_s"] = round(statistics.median(command_walls), 2)
     try:
         avr.check_built()
     except FirmwareProcessError as exc:
@@ -388,6 +421,16 @@ def _ceiling_rows(r: dict[str, Any]) -> list[tuple[str, Any]]:
     ]
 
 
+def _command_rows(r: dict[str, Any]) -> list[tuple[str, Any]]:
+    """The run as a user waits for it, beside ``run_wall_s`` (absent from a bench JSON
+    made before it).  ``run_wall_s`` times the run inside the bench's own process, with
+    no Python start-up and, after the first run, the teacher's laps cached; this is the
+    command in a process of its own, all of it paid."""
+    if "run_command_wall_s" not in r:
+        return []
+    return [("  as `djsm run --no-log --quiet`, a process of its own", r["run_command_wall_s"])]
+
+
 def format_bench(r: dict[str, Any]) -> str:
     rows = [
         ("lockstep ticks/s over a pty (firmware process)", r["ticks_per_s_pty"]),
@@ -400,6 +443,7 @@ def format_bench(r: dict[str, Any]) -> str:
         ("encode / decode SENSORS, us", f"{r['encode_sensors_us']} / {r['decode_sensors_us']}"),
         ("encode / decode DRIVE, us", f"{r['encode_drive_us']} / {r['decode_drive_us']}"),
         (f"one default djsm run, wall s (median of {RUN_REPEATS})", r["run_wall_s"]),
+        *_command_rows(r),
         (f"djsm sweep --jobs 2, runs/min ({r['sweep_runs']} runs)", r["sweep_runs_per_min"]),
         ("bytes per control tick (both directions)", r["bytes_per_tick"]),
         *([(f"reference: {REFERENCE_ADDS:,} Python additions, ms (at start / at end)",

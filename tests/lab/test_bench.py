@@ -3,16 +3,22 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
 
-from paths import RING
+from host import cli
+from host.commands.common import spec_from
+from host.lab.bench import TARGETS, format_bench, readme_speed, run_command
+from host.lab.experiment import RunSpec
+from paths import REPO, RING
 
 FIGURES = (
     "ticks_per_s_pty", "ticks_per_s_inprocess", "firmware_tick_p50_us", "firmware_tick_p99_us",
     "sim_step_us", "run_wall_s", "sweep_runs_per_min", "bytes_per_tick", "link_utilisation_115200",
     "pty_ceiling_ticks_per_s", "pty_share_of_ceiling", "compute_ticks_per_s", "inprocess_share_of_compute",
+    "run_command_wall_s",
 )
 
 
@@ -32,6 +38,34 @@ def test_bench_json_has_every_figure(tmp_path: Path) -> None:
     sizes = [row["examples"] for row in data["closure_cost"]]
     assert sizes == sorted(sizes) and len(sizes) >= 3
     assert "lockstep ticks/s over a pty" in p.stdout
+    # Printed under the run it stands beside, a process of its own.
+    assert re.search(rf"^one default djsm run, wall s .*\n  as `djsm run --no-log --quiet`, a process of its own"
+                     rf" +{data['run_command_wall_s']}$", p.stdout, re.M)
     # The machine's speed at the start and at the end, so a slow stretch shows.
     start_ms, end_ms = data["reference_loop_ms"]
     assert start_ms > 0 and end_ms > 0 and "Python additions, ms (at start / at end)" in p.stdout
+
+
+def test_the_timed_command_is_the_benchs_run_under_this_interpreter() -> None:
+    for spec in (RunSpec(), RunSpec(max_train_s=30.0, track=RING), RunSpec(max_train_laps=None)):
+        argv = run_command(spec)
+        assert argv[:6] == [sys.executable, "-m", "host.cli", "run", "--no-log", "--quiet"]
+        args = cli.build_parser().parse_args(argv[3:])
+        assert spec_from(args, args.seed) == spec
+
+
+def test_the_command_figure_is_printed_under_the_run_and_has_no_goal() -> None:
+    figures = json.loads((REPO / "docs" / "bench.json").read_text())
+    figures.pop("run_command_wall_s", None)
+    before = format_bench(figures).splitlines()
+    lines = format_bench({**figures, "run_command_wall_s": 3.14}).splitlines()
+    at = next(i for i, line in enumerate(lines) if line.startswith("one default djsm run, wall s"))
+    row = lines[at + 1]
+    assert row.startswith("  as `djsm run --no-log --quiet`, a process of its own") and row.endswith("  3.14")
+    assert len(lines) == len(before) + 1  # one row more, nothing else
+    block = readme_speed({**figures, "run_command_wall_s": 3.14})
+    assert row in block
+    assert "run_command_wall_s" not in {t.key for t in TARGETS}  # the goal stays on run_wall_s
+    assert block.count("| one default djsm run over the pty |") == 1
+    # A bench JSON made before the figure still renders, without the row.
+    assert not any("djsm run --no-log --quiet" in line for line in before)
