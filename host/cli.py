@@ -3,37 +3,35 @@
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 from collections.abc import Sequence
+from types import ModuleType
 
-from host.commands import (
-    baseline,
-    bench,
-    config,
-    evaluate,
-    firmware,
-    flash,
-    kb,
-    replay,
-    report,
-    results,
-    run,
-    sweep,
-    variants,
-    view,
-    vport,
-)
 from host.errors import HostError
 from host.lab.presets import canonical
 from host.outputs import check_outputs
 
-COMMANDS = (run, sweep, variants, bench, firmware, config, flash, kb, replay, report, view, evaluate, baseline, results, vport)
+#: The subcommands, each the module ``host.commands.NAME``, in the order of ``djsm --help``.
+COMMANDS = ("run", "sweep", "variants", "bench", "firmware", "config", "flash", "kb", "replay", "report", "view",
+            "evaluate", "baseline", "results", "vport")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def command_module(name: str) -> ModuleType:
+    """The module of subcommand ``name`` (one of :data:`COMMANDS`)."""
+    return importlib.import_module(f"host.commands.{name}")
+
+
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The ``djsm`` parser; with ``only``, the one subcommand of that name and no other.
+
+    A command imports only its own module: each pulls in what it needs (the simulator,
+    matplotlib, Dask, gymnasium ...), and a ``djsm variants`` should not wait for a
+    baseline's imports.  ``djsm --help`` and a name that is no command get them all."""
     parser = argparse.ArgumentParser(prog="djsm", description="DJSM line-robot: train, evaluate, run the firmware.")
     sub = parser.add_subparsers(dest="command", required=True)
-    for module in COMMANDS:
+    for name in (only,) if only in COMMANDS else COMMANDS:
+        module = command_module(name)
         p = sub.add_parser(module.NAME, help=module.HELP, description=module.HELP)
         module.register(p)
         p.set_defaults(handler=module.main)
@@ -41,7 +39,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    words = list(sys.argv[1:] if argv is None else argv)
+    args = build_parser(words[0] if words else None).parse_args(words)
     try:
         if getattr(args, "variant", None) is not None:
             # One spelling from here on: what the run reports and the store keys it by.

@@ -242,3 +242,24 @@ def test_a_run_with_a_log_or_a_dashboard_hands_it_every_tick(watcher: list[str],
         assert any(r["rec"] == "pose" for r in records) and any(r["rec"] == "frame" for r in records)
     else:
         assert "evaluation start 4/4 t=" in out  # the dashboard's plain progress lines saw the ticks
+
+
+def test_every_command_is_the_module_of_its_name_in_the_order_of_the_help() -> None:
+    for name in cli.COMMANDS:
+        assert cli.command_module(name).NAME == name
+    listed = re.search(r"\{([a-z,]+)\}", cli.build_parser().format_usage())
+    assert listed and tuple(listed.group(1).split(",")) == cli.COMMANDS
+
+
+def test_a_command_imports_only_its_own_module() -> None:
+    # Run in a fresh interpreter: what this test process imported says nothing.
+    code = ("import sys; from host import cli; cli.build_parser(sys.argv[1]); "
+            "print(' '.join(sorted(m for m in sys.modules if m.startswith('host.commands.'))))")
+    for name, absent in (("variants", "baseline"), ("firmware", "run"), ("run", "results")):
+        p = subprocess.run([sys.executable, "-c", code, name], capture_output=True, text=True, timeout=60, cwd=REPO)
+        loaded = p.stdout.split()
+        assert p.returncode == 0 and f"host.commands.{name}" in loaded, p.stderr
+        assert f"host.commands.{absent}" not in loaded and len(loaded) < len(cli.COMMANDS)
+    everything = subprocess.run([sys.executable, "-c", code, "--help"], capture_output=True, text=True,
+                                timeout=60, cwd=REPO).stdout.split()
+    assert {f"host.commands.{name}" for name in cli.COMMANDS} <= set(everything)  # the help lists them all
