@@ -132,13 +132,11 @@ class RobotPhysics:
     @property
     def pose(self) -> tuple[float, float, float]:
         """(x, y, heading) of the axle centre; heading wrapped to [-pi, pi)."""
-        chassis = self._chassis
-        x, y = chassis.position
-        theta = (chassis.angle + math.pi) % (2.0 * math.pi) - math.pi
+        x, y, theta, _, _ = self.state()
         return x, y, theta
 
     def state(self) -> tuple[float, float, float, float, float]:
-        """(x, y, heading, left, right): the pose as :attr:`pose` gives it and the ground
+        """(x, y, heading, left, right): the axle centre's pose and the ground
         speeds of the left and right wheel contact points along the heading.
 
         One call per step reads each of pymunk's getters once (each is a call into its C

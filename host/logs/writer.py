@@ -376,8 +376,8 @@ class SessionLog:
         link.taps.append(lambda direction, frame, msg: self._tap(direction, frame, msg, robot))
 
     def _tap(self, direction: str, frame: Frame, msg: Message | None, robot: int = 0) -> None:
-        if not self.subscribers and isinstance(self._writer, _NoFile):
-            return  # --no-log and no dashboard: nobody would see the record (watching, inlined: a frame's path)
+        if not self.watching:
+            return  # --no-log and no dashboard: nobody would see the record
         if robot != self._robot:
             # Another robot's frames follow (an evaluation start's, or the training's
             # again), each robot numbering its own.
@@ -449,8 +449,8 @@ class SessionLog:
 
     def on_tick(self, phase: str, session: Session, obs: Observation, drive: Drive) -> None:
         """``run_experiment``'s ``on_tick``: phase changes and the robot's pose."""
-        if not self.subscribers and isinstance(self._writer, _NoFile):
-            return  # nobody watches (see watching, inlined: a tick's path)
+        if not self.watching:
+            return
         robot_ms = obs.t_ms
         if phase != self._phase or robot_ms < self._last_robot_ms:
             # A new phase, or a new evaluation start (the world's clock was reset).
