@@ -14,7 +14,7 @@ from host.outputs import check_outputs
 
 #: The subcommands, each the module ``host.commands.NAME``, in the order of ``djsm --help``.
 COMMANDS = ("run", "sweep", "variants", "bench", "firmware", "config", "flash", "kb", "replay", "report", "view",
-            "evaluate", "baseline", "results", "vport")
+            "evaluate", "baseline", "results", "vport", "verdicts")
 
 
 def command_module(name: str) -> ModuleType:
