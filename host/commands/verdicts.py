@@ -34,8 +34,11 @@ def main(args: argparse.Namespace) -> int:
     print(f"{'11223344':<9} {'move':<4} {'rule 1':>6} {'rule 2':>6} {'rule 3':>6} {'rule 4':>6}"
           f"   {'paper +/-':>9}   {'strict +/-':>10}")
     for r in rows:
-        both = "  both" if r.positive and r.negative else ""
-        strict = f"{r.strict[0]}/{r.strict[1]}"
         print(f"{r.state:<9} {r.move:<4} {r.rules[0]:>6} {r.rules[1]:>6} {r.rules[2]:>6} {r.rules[3]:>6}"
-              f"   {f'{r.positive}/{r.negative}':>9}{both:<6}{strict:>8}{'  both' if all(r.strict) else ''}")
+              f"   {_pair(r.positive, r.negative, 9):<15}{_pair(*r.strict, 8)}")
     return 0
+
+
+def _pair(positive: int, negative: int, width: int) -> str:
+    """``+/-`` right-aligned in ``width``, marked when the move got both verdicts."""
+    return f"{f'{positive}/{negative}':>{width}}{'  both' if positive and negative else ''}"

@@ -30,7 +30,8 @@ from protocol.target import compile_target
 from protocol.words import sensor_vector
 from sim import EdgeFollower, LineWorld, StartJudge, Track, evaluation_starts
 
-#: The teacher makes its 2 laps in well under this (it is refused otherwise).
+#: A start's cap: the teacher makes its 2 laps of a built-in track in well under this,
+#: and on a track it cannot follow the judge's off-line rule ends the start first.
 _CAP_S = 600.0
 
 
@@ -76,16 +77,19 @@ def teacher_verdicts(track: Track, config: FirmwareConfig, seed: int = 0) -> lis
         judge = StartJudge(track, _CAP_S)
         observation = world.reset(seed=seed, pose=pose)
         judge.update(observation)
-        held: tuple[int, str] | None = None
-        while not judge.done:
+        move = teacher(observation.adc)
+        held = (teacher.seen_mask, move)
+        while True:
+            observation = world.step(*pwm[move])
+            judge.update(observation)
+            if judge.done:
+                break  # the start is over: what the last step led to is no change of hold
             move = teacher(observation.adc)
             seen = teacher.seen_mask
-            if held is not None and seen != held[0]:
+            if seen != held[0]:
+                # Rules 1-4 as the firmware applies them (docs/djsm.md, Classification).
                 was, now = table >> held[0] & 1, table >> seen & 1
                 rule = (3 if not now else 4) if was else (2 if now else 1)
                 counts.setdefault(held, [0, 0, 0, 0])[rule - 1] += 1
-            if held is None or seen != held[0]:
                 held = (seen, move)
-            observation = world.step(*pwm[move])
-            judge.update(observation)
     return [StateVerdicts(seen, move, (r[0], r[1], r[2], r[3])) for (seen, move), r in sorted(counts.items())]
