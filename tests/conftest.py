@@ -25,17 +25,18 @@ _avr_state: dict[str, str | None] = {}
 
 
 def avr_unavailable() -> str | None:
-    """Why the AVR backend cannot run here (None: it is built and ready), checked once."""
+    """Why the AVR backend cannot run here (None: it is built and ready), checked once.
+    Only a missing toolchain is a reason: a build that fails is a failure of every AVR
+    test (:func:`avr_built`), or a C error would pass as a skip."""
     if "why" not in _avr_state:
         missing = avr.toolchain_missing()
-        if missing:
-            _avr_state["why"] = f"AVR firmware tests skipped: {missing} not installed; {avr.INSTALL_HINT}"
-        else:
+        _avr_state["why"] = f"AVR firmware tests skipped: {missing} not installed; {avr.INSTALL_HINT}" if missing else None
+        if not missing:
             try:
                 avr.build()
-                _avr_state["why"] = None
+                _avr_state["broken"] = None
             except FirmwareProcessError as exc:
-                _avr_state["why"] = f"AVR firmware tests skipped: {exc}"
+                _avr_state["broken"] = f"the AVR firmware does not build: {exc}"
     return _avr_state["why"]
 
 
@@ -99,6 +100,9 @@ def avr_built() -> None:
     why = avr_unavailable()
     if why:
         pytest.skip(why)
+    broken = _avr_state.get("broken")
+    if broken:
+        pytest.fail(broken)
 
 
 @pytest.fixture(params=BACKENDS)
