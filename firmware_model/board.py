@@ -107,7 +107,8 @@ class Board:
         self.boot_config = found
         self.config = found.config
         self.config_image = found.image
-        self.kb = KnowledgeBase(self.config.capacity, ban=features_of(self.config.features).ban)
+        features = features_of(self.config.features)
+        self.kb = KnowledgeBase(self.config.capacity, ban=features.ban, revise=features.revise)
         self.saved_kb = self.flash.load_kb()
         lost = self.kb.load(self.saved_kb.tables)
         self.flash_status = found.status | self.saved_kb.status

@@ -48,12 +48,15 @@ class KnowledgeBase:
 
     With ``ban`` (the JSM ban on counterexamples) no hypothesis may be embedded in an
     example of the other sign with the same action: such a hypothesis is not formed,
-    and one that a new example contradicts is retracted.
+    and one that a new example contradicts is retracted.  With ``revise`` too, a new
+    example removes the same word from the other sign's examples: a move of a state
+    keeps one verdict, the latest (the ban has retracted what was made from the old one).
     """
 
-    def __init__(self, capacity: Sequence[int], ban: bool = False) -> None:
+    def __init__(self, capacity: Sequence[int], ban: bool = False, revise: bool = False) -> None:
         self.tables = tuple(WordTable(c) for c in capacity)
         self.ban = ban
+        self.revise = revise
         self.on_hypothesis: HypothesisHook = _noop
         self.on_retract: HypothesisHook = _noop
         self.on_full: FullHook = _noop
@@ -75,6 +78,8 @@ class KnowledgeBase:
             return AddResult(False, True, 0, 0)
         if self.ban:
             self._retract_contradicted(1 - sign, word)
+        if self.revise:
+            self._remove_example(1 - sign, word)
         counter = self.examples(1 - sign) if self.ban else None
         added = lost = 0
         hyp_table = KbTable.POS_HYPOTHESES if sign == Sign.POS else KbTable.NEG_HYPOTHESES
@@ -110,6 +115,14 @@ class KnowledgeBase:
                 self.on_retract(sign, h)
             else:
                 i += 1
+
+    def _remove_example(self, sign: int, word: int) -> None:
+        """Remove ``word`` from the ``sign`` examples, if it is there (at most once: they are unique)."""
+        examples = self.examples(sign)
+        for i in range(examples.count):
+            if examples[i] == word:
+                examples.remove_at(i)
+                return
 
     def add_hypothesis(self, sign: int, word: int) -> bool:
         """Store a hypothesis as given (KB_WRITE); False when the table is full."""

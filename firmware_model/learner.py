@@ -125,6 +125,7 @@ class Learner:
         self.steady = features.steady
         self.brief = features.brief
         self.ahead = features.ahead
+        self.astern = features.astern
         #: Where each memory pair sits in the state (0: the variant has no such pair).
         self.side_pair = features.memory.index("side") + 1 if "side" in features.memory else 0
         self.sighted_pair = features.memory.index("sighted") + 1 if "sighted" in features.memory else 0
@@ -467,6 +468,10 @@ class Learner:
             action = self._nearest_in(self.kb.examples(Sign.POS), s, invalid)
         return action
 
+    def _moves(self, s: int) -> tuple[int, ...]:
+        """The moves S may draw: ``lost_moves`` (``retreat``) when no sensor sees the line."""
+        return self.lost_moves if s & S_MASK == LINE_LOST and self.lost_moves else self.moves
+
     @staticmethod
     def _nearest_in(words: Iterable[int], s: int, invalid: int) -> int:
         best_action = 0
@@ -499,12 +504,14 @@ class Learner:
         so learning can go on (documented in docs/djsm.md).  Variant ``untried``: while
         learning, the moves with no example in exactly S come first.
         """
-        moves = self.lost_moves if s & S_MASK == LINE_LOST and self.lost_moves else self.moves
+        moves = self._moves(s)
         if self.untried and self.mode == Mode.LEARN_RL:
             tried = self._exact_bits(Sign.POS, s) | self._exact_bits(Sign.NEG, s)
             fresh = [a for a in moves if not tried & action_bit(a)]
             if self._ahead(s, fresh):
                 return Action.F
+            if self._astern(s, fresh):
+                return Action.B
             if fresh:
                 return fresh[self.rng.below(len(fresh))]
         invalid = self.invalid_bits(s)
@@ -517,6 +524,12 @@ class Learner:
         """Variant ``ahead``: F is drawn first among the untried moves ``fresh`` of a state
         on the target (eager does so only once every move has been tried there)."""
         return self.ahead and Action.F in fresh and self.target(s)
+
+    def _astern(self, s: int, fresh: Sequence[int]) -> bool:
+        """Variant ``astern``: lost after the line was seen, B is drawn first among the
+        untried moves ``fresh``: backing up retraces the way the line was lost, where a
+        pivot may circle round onto the line heading back (and be judged good)."""
+        return self.astern and self.sighted and s & S_MASK == LINE_LOST and Action.B in fresh
 
     def _exact_bits(self, sign: int, s: int) -> int:
         """C bits of the ``sign`` examples stored for exactly S."""

@@ -90,6 +90,13 @@ class Features:
     #: With ``untried``: in a state on the target, F is the first untried move drawn, so
     #: of the moves that keep the target the one that makes way is the first one learned.
     ahead: bool = False
+    #: With ``ban``: a new example removes the example of the same word (state and move)
+    #: from the other sign's base, so each move of a state has one verdict, its latest.
+    #: The ban has already retracted the hypotheses made from the removed example.
+    revise: bool = False
+    #: With ``untried`` and ``retreat``: lost after the line was seen (since home or the
+    #: start of the mode), B is the first of the untried moves drawn.
+    astern: bool = False
 
 
 FORWARD_MOVES = (Action.F, Action.L, Action.R)
@@ -127,4 +134,6 @@ def features_of(bits: int) -> Features:
         steady=_on(bits, "steady"),
         brief=_on(bits, "brief"),
         ahead=_on(bits, "ahead"),
+        revise=_on(bits, "revise"),
+        astern=_on(bits, "astern"),
     )

@@ -69,6 +69,10 @@ FEATURES: tuple[FeatureBit, ...] = (
     FeatureBit(22, "brief", "a patient hold that has not reached the target in half the timeout is rule 5",
                ("patient",)),
     FeatureBit(23, "ahead", "on the target, F is the first of the untried moves drawn", ("untried",)),
+    FeatureBit(24, "revise", "an example removes the same state and move from the other sign's examples: "
+                             "the latest verdict stands", ("ban",)),
+    FeatureBit(25, "astern", "lost after the line was seen, B is the first of the untried moves drawn",
+               ("untried", "retreat")),
 )
 
 #: The memory pairs a variant's state carries, in word order (pair 1 first).

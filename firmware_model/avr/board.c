@@ -168,7 +168,7 @@ static void boot(uint8_t sim_flags)
         flash_load_config(status_in, &boot_config, config_image, &config);
         boot_config.status |= seen;
     }
-    kb_init(config.capacity, (config.features & FEAT_BAN) != 0);
+    kb_init(config.capacity, (config.features & FEAT_BAN) != 0, (config.features & FEAT_REVISE) != 0);
     flash_load_kb(&saved_kb);
     flash_status = boot_config.status | saved_kb.status;
     learner_init(&config);

@@ -1,5 +1,7 @@
 /* Config image checks, in the order and with the codes of FirmwareConfig.from_image
  * and validate(), and the target expression compiler. */
+#include <avr/pgmspace.h>
+
 #include "avr_config.h"
 #include "cfgimage.h"
 #include "frame.h"
@@ -166,12 +168,13 @@ bool target_compile(const uint8_t *text, uint8_t len, uint16_t *table)
 
 static bool features_ok(uint32_t bits)
 {
-    /* One row per need of a switch: the switch needs at least one of the row's. */
-    static const struct { uint32_t feature, any_of; } needs[FEATURE_NEEDS_COUNT] = {FEATURE_NEEDS_TABLE};
+    /* One row per need of a switch: the switch needs at least one of the row's.  In
+     * flash: the rows grow with the switches, and RAM is what the part has least of. */
+    static const struct { uint32_t feature, any_of; } needs[FEATURE_NEEDS_COUNT] PROGMEM = {FEATURE_NEEDS_TABLE};
     if (bits & ~FEAT_KNOWN_MASK)
         return false;
     for (uint8_t i = 0; i < FEATURE_NEEDS_COUNT; i++)
-        if ((bits & needs[i].feature) && !(bits & needs[i].any_of))
+        if ((bits & pgm_read_dword(&needs[i].feature)) && !(bits & pgm_read_dword(&needs[i].any_of)))
             return false;
     return true;
 }

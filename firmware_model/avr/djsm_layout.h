@@ -180,7 +180,9 @@
 #define FEAT_STEADY                  (1UL << 21)  /* a rule's move off the target is held and judged as patiently as a draw */
 #define FEAT_BRIEF                   (1UL << 22)  /* a patient hold that has not reached the target in half the timeout is rule 5 */
 #define FEAT_AHEAD                   (1UL << 23)  /* on the target, F is the first of the untried moves drawn */
-#define FEAT_KNOWN_MASK              0x00FFFFFFUL
+#define FEAT_REVISE                  (1UL << 24)  /* an example removes the same state and move from the other sign's examples: the latest verdict stands */
+#define FEAT_ASTERN                  (1UL << 25)  /* lost after the line was seen, B is the first of the untried moves drawn */
+#define FEAT_KNOWN_MASK              0x03FFFFFFUL
 /* {switch, any of these}: one row per need of a switch ("a|b": either will do);
  * an image with a switch and none of the switches of one of its rows is refused. */
 #define FEATURE_NEEDS_TABLE \
@@ -192,9 +194,12 @@
     {FEAT_HOLD, 0x00010000UL}, \
     {FEAT_STEADY, 0x00000100UL}, \
     {FEAT_BRIEF, 0x00000100UL}, \
-    {FEAT_AHEAD, 0x00002000UL} \
+    {FEAT_AHEAD, 0x00002000UL}, \
+    {FEAT_REVISE, 0x00000004UL}, \
+    {FEAT_ASTERN, 0x00002000UL}, \
+    {FEAT_ASTERN, 0x00000002UL} \
 
-#define FEATURE_NEEDS_COUNT          9
+#define FEATURE_NEEDS_COUNT          12
 
 /* --- DJSM runtime constants (firmware_model/learner.py, rng.py) --- */
 #define CROSSING_GAP_MS              100

@@ -7,8 +7,9 @@
 static uint16_t pool[MM_TABLE_POOL_WORDS];
 table_t kb_tables[4];
 bool kb_ban;
+bool kb_revise;
 
-void kb_init(const uint16_t capacity[4], bool ban)
+void kb_init(const uint16_t capacity[4], bool ban, bool revise)
 {
     uint16_t *next = pool;
     for (uint8_t t = 0; t < 4; t++) {
@@ -18,6 +19,7 @@ void kb_init(const uint16_t capacity[4], bool ban)
         next += capacity[t];
     }
     kb_ban = ban;
+    kb_revise = revise;
 }
 
 void kb_clear(void)
@@ -81,6 +83,17 @@ static void retract_contradicted(uint8_t sign, uint16_t example)
     }
 }
 
+/* Variant revise: the word leaves the other sign's examples (they are unique). */
+static void remove_example(uint8_t sign, uint16_t word)
+{
+    table_t *ex = kb_examples(sign);
+    for (uint16_t i = 0; i < ex->count; i++)
+        if (ex->w[i] == word) {
+            table_remove_at(ex, i);
+            return;
+        }
+}
+
 add_result_t kb_add_example(uint8_t sign, uint16_t word)
 {
     add_result_t r = {false, false, 0};
@@ -91,6 +104,8 @@ add_result_t kb_add_example(uint8_t sign, uint16_t word)
     }
     if (kb_ban)
         retract_contradicted(1 - sign, word);
+    if (kb_revise)
+        remove_example(1 - sign, word);
     const table_t *counter = kb_ban ? kb_examples(1 - sign) : 0;
     uint8_t hyp_table = sign ? TBL_NEG_HYPOTHESES : TBL_POS_HYPOTHESES;
     /* Examples, then hypotheses; each loop's length is fixed when it starts, so the

@@ -21,6 +21,7 @@ typedef struct {
 /* Indexed by TBL_*: P(+) examples, P(-) examples, (+) hypotheses, (-) hypotheses. */
 extern table_t kb_tables[4];
 extern bool kb_ban;
+extern bool kb_revise;  /* variant revise: a new example removes its word from the other sign's examples */
 
 typedef struct {
     bool stored;      /* the example went into its fact base */
@@ -28,7 +29,7 @@ typedef struct {
     uint8_t lost;     /* words that did not fit (example or hypotheses) */
 } add_result_t;
 
-void kb_init(const uint16_t capacity[4], bool ban);
+void kb_init(const uint16_t capacity[4], bool ban, bool revise);
 void kb_clear(void);
 bool table_append(table_t *t, uint16_t word);
 bool table_contains(const table_t *t, uint16_t word);

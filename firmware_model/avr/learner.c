@@ -332,6 +332,16 @@ static const uint8_t *moves(uint8_t *n)
     return ALL_MOVES;
 }
 
+/* The moves S may draw: all four when no sensor sees the line under retreat. */
+static const uint8_t *moves_of(uint16_t s, uint8_t *n)
+{
+    if ((uint8_t)s == LINE_LOST && on(FEAT_RETREAT)) {
+        *n = 4;
+        return ALL_MOVES;
+    }
+    return moves(n);
+}
+
 static uint8_t nearest_in(const table_t *words, uint16_t s, uint8_t invalid)
 {
     uint8_t best_action = 0, best_distance = 99;
@@ -378,14 +388,22 @@ static bool ahead(uint16_t s, const uint8_t *fresh, uint8_t k)
     return false;
 }
 
+/* Variant astern: lost after the line was seen, B is drawn first among the untried
+ * moves. */
+static bool astern(uint16_t s, const uint8_t *fresh, uint8_t k)
+{
+    if (!on(FEAT_ASTERN) || !st.sighted || (uint8_t)s != LINE_LOST)
+        return false;
+    for (uint8_t i = 0; i < k; i++)
+        if (fresh[i] == ACT_B)
+            return true;
+    return false;
+}
+
 static uint8_t draw(uint16_t s)
 {
     uint8_t n;
-    const uint8_t *mv = moves(&n);
-    if ((uint8_t)s == LINE_LOST && on(FEAT_RETREAT)) {
-        mv = ALL_MOVES;
-        n = 4;
-    }
+    const uint8_t *mv = moves_of(s, &n);
     uint8_t pick[4], k = 0;
     if (on(FEAT_UNTRIED) && learner.mode == MODE_LEARN_RL) {
         uint8_t tried = exact_bits(SIGN_POS, s) | exact_bits(SIGN_NEG, s);
@@ -394,6 +412,8 @@ static uint8_t draw(uint16_t s)
                 pick[k++] = mv[i];
         if (ahead(s, pick, k))
             return ACT_F;
+        if (astern(s, pick, k))
+            return ACT_B;
         if (k)
             return pick[rng_below(k)];
     }

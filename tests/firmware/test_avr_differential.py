@@ -118,6 +118,9 @@ OTHERS = [
     ("paper+forward+retreat+patient+brief+closed", ConflictPolicy.SPECIFIC, "P2 AND NOT P3"),
     # F first among the untried moves on the target, with eager for once all are tried.
     ("jsm_v1+untried+ahead+eager", ConflictPolicy.FIRST, "P1 OR P2 OR P3 OR P4"),
+    # The latest verdict standing, and B first when lost after the line was seen.
+    ("jsm_v1+revise+retreat+untried+astern+sighted", ConflictPolicy.VOTE, "P2"),
+    ("memory_v3+revise", ConflictPolicy.FIRST, "P1 OR P2 OR P3 OR P4"),
 ]
 
 

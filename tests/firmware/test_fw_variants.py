@@ -24,7 +24,7 @@ def on(*features: str) -> int:
 def make(features: int, **kw: object) -> tuple[Learner, list[Message]]:
     out: list[Message] = []
     config = FirmwareConfig(features=features, boot_mode=Mode.LEARN_RL, **kw)  # type: ignore[arg-type]
-    kb = KnowledgeBase(config.capacity, ban=features_of(features).ban)
+    kb = KnowledgeBase(config.capacity, ban=features_of(features).ban, revise=features_of(features).revise)
     return Learner(config, kb, out.append), out
 
 
@@ -481,3 +481,45 @@ def test_crossing_hold_remembers_the_line_through_a_short_loss_only() -> None:
     assert _side_after(CROSSING, flicker) == Action.R  # lost just before: no turn
     assert _side_after(HOLD, flicker, step_ms=10) == Action.L
     assert _side_after(HOLD, flicker, step_ms=CROSSING_GAP_MS + 10) == Action.R  # a new line
+
+
+def test_revise_keeps_only_the_latest_verdict_of_a_move_in_a_state() -> None:
+    a = make_word(sensor_vector((False, True, False, False)), Action.L)
+    b = make_word(sensor_vector((True, True, False, False)), Action.L)
+    for revise in (False, True):
+        kb = KnowledgeBase((16, 16, 16, 16), ban=True, revise=revise)
+        kb.add_example(Sign.POS, a)
+        kb.add_example(Sign.POS, b)
+        kb.add_example(Sign.NEG, a)  # a later outcome of the same move in the same state
+        assert (a in kb.examples(Sign.POS)) == (not revise), revise
+        assert a in kb.examples(Sign.NEG) and b in kb.examples(Sign.POS)
+        assert not kb.hypotheses(Sign.POS), "the ban retracts what the old verdict made, either way"
+        kb.add_example(Sign.POS, a)  # and good again
+        assert (a in kb.examples(Sign.NEG)) == (not revise), revise
+        # Revised, the hypothesis of a and b forms again: no (-)example contradicts it now.
+        assert (kb.hypotheses(Sign.POS).words() == [a & b]) == revise, revise
+    learner, _ = make(on('forward', 'ban', 'revise'))
+    assert learner.kb.revise and not make(on('forward', 'ban'))[0].kb.revise
+
+
+def test_astern_draws_backward_first_when_lost_after_the_line_was_seen() -> None:
+    base = ('forward', 'retreat', 'untried', 'sighted')
+    lost = adc(0, 0, 0, 0)
+    for variant in (on(*base), on(*base, 'astern')):
+        firsts = set()
+        for seed in range(1, 60):
+            learner, _ = make(variant, seed=seed, timeout_ms=300)
+            learner.on_sensors(0, adc(0, 1, 0, 0))  # the line in sight: drawn there, held
+            firsts.add(learner.on_sensors(10, lost).action)  # S changed: judged, then lost
+        assert (firsts == {Action.B}) == bool(variant & BY_NAME['astern'].mask), variant
+    # From home (the line not seen yet) the lost state draws as untried draws.
+    firsts = {make(on(*base, 'astern'), seed=seed)[0].on_sensors(0, lost).action for seed in range(1, 60)}
+    assert firsts == {Action.F, Action.B, Action.L, Action.R}
+    # Once B has an example there, the other untried moves come as before.
+    learner, _ = make(on(*base, 'astern'), seed=5)
+    learner.on_sensors(0, adc(0, 1, 0, 0))
+    s = sensor_vector((False,) * 4) | learner._memory()
+    learner.kb.examples(Sign.NEG).append(make_word(s, Action.B))
+    learner._clear_hold()
+    assert learner.on_sensors(10, lost).action in (Action.F, Action.L, Action.R)
+
