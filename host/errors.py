@@ -18,6 +18,11 @@ class NackError(LinkError):
         super().__init__(text)
         self.code = code
 
+    def __reduce__(self) -> tuple[type, tuple[str, int]]:
+        # A sweep's worker process sends its error back pickled; the default rebuilds
+        # from args alone and would lose (and so fail on) the code.
+        return type(self), (str(self), self.code)
+
 
 class FirmwareProcessError(HostError):
     """The firmware process did not start, did not say HELLO, or died."""

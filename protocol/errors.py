@@ -23,6 +23,10 @@ class FrameError(ProtocolError):
         super().__init__(text)
         self.cause = cause
 
+    def __reduce__(self) -> tuple[type, tuple[str, str]]:
+        # Pickled across processes (a sweep's workers): the default would drop ``cause``.
+        return type(self), (str(self), self.cause)
+
 
 class MessageError(ProtocolError):
     """A payload does not fit its message type.
@@ -35,6 +39,9 @@ class MessageError(ProtocolError):
         super().__init__(text)
         self.nack = nack
 
+    def __reduce__(self) -> tuple[type, tuple[str, int]]:
+        return type(self), (str(self), self.nack)
+
 
 class ConfigImageError(ProtocolError):
     """A config image (or a config value) is invalid; ``nack`` as for MessageError."""
@@ -42,6 +49,9 @@ class ConfigImageError(ProtocolError):
     def __init__(self, text: str, nack: int) -> None:
         super().__init__(text)
         self.nack = nack
+
+    def __reduce__(self) -> tuple[type, tuple[str, int]]:
+        return type(self), (str(self), self.nack)
 
 
 class TargetExpressionError(ProtocolError):
