@@ -30,7 +30,7 @@ from protocol.features import BY_NAME, memory_pairs
 from host.errors import UsageError
 
 #: Where ``default`` points.  Moving it is a decision of the results (docs/results.md).
-DEFAULT_PRESET = "memory_v3"
+DEFAULT_PRESET = "memory_v4"
 #: The name that follows the recommendation.
 DEFAULT = "default"
 #: A preset's name is short enough to read in a table, a title and a usage line.
@@ -208,3 +208,7 @@ register("memory_v2", ("forward", "closed", "strict", "ban", "goal", "analogy", 
 register("memory_v3", ("forward", "closed", "strict", "ban", "goal", "analogy", "cases", "untried", "exact", "retreat",
                        "sighted", "patient", "steady", "brief", "ahead"),
          "memory_v2 with F tried first on the target: of the moves that keep it, the one that makes way")
+register("memory_v4", ("forward", "closed", "strict", "ban", "goal", "analogy", "cases", "untried", "exact", "retreat",
+                       "sighted", "patient", "steady", "brief", "ahead", "revise", "astern"),
+         "memory_v3 with the latest verdict of a move standing, and B tried first when lost after the "
+         "line was seen")
