@@ -116,11 +116,12 @@ OTHERS = [
     # A rule's move judged patiently, the way back to the target cut to half the timeout.
     ("jsm_v1+patient+steady", ConflictPolicy.VOTE, "P2"),
     ("paper+forward+retreat+patient+brief+closed", ConflictPolicy.SPECIFIC, "P2 AND NOT P3"),
-    # F first among the untried moves on the target, with eager for once all are tried.
-    ("jsm_v1+untried+ahead+eager", ConflictPolicy.FIRST, "P1 OR P2 OR P3 OR P4"),
-    # The latest verdict standing, and B first when lost after the line was seen.
+    # F first among the untried moves on the target, with eager for once all are tried,
+    # and the latest verdict standing.
+    ("jsm_v1+untried+ahead+eager+revise", ConflictPolicy.FIRST, "P1 OR P2 OR P3 OR P4"),
+    # B first when lost after the line was seen: the one case here whose knowledge base
+    # it changes within the 600 ticks.
     ("jsm_v1+revise+retreat+untried+astern+sighted", ConflictPolicy.VOTE, "P2"),
-    ("memory_v3+revise", ConflictPolicy.FIRST, "P1 OR P2 OR P3 OR P4"),
 ]
 
 

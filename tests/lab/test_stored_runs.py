@@ -19,8 +19,10 @@ from paths import REPO
 pytestmark = pytest.mark.slow  # many full runs: left out of the fast inner loop
 
 STORE = REPO / "docs" / "results" / "runs.jsonl"
-#: (variant, seed): paper twice, the recommended preset, the one before it, and a reflex preset.
-SAMPLE = (("paper", 4), ("paper", 3), ("default", 3), ("memory_v1", 3), ("reflex_v2", 2))
+#: (variant, seed): paper twice (a good run and a bad one, both short: the long ones
+#: are the failure modes of tests/lab/test_failure_modes.py), the recommended preset,
+#: an earlier one, and a reflex preset.
+SAMPLE = (("paper", 59), ("paper", 32), ("default", 3), ("memory_v1", 3), ("reflex_v2", 2))
 TRAINING_KEYS = ("sim_seconds", "laps", "complete", "examples_pos", "examples_neg", "homes", "unknown_states",
                  "classified")
 
