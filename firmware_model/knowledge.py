@@ -59,6 +59,8 @@ class KnowledgeBase:
         self.revise = revise
         self.on_hypothesis: HypothesisHook = _noop
         self.on_retract: HypothesisHook = _noop
+        #: Called for each example that ``revise`` removes: (sign, word).
+        self.on_revise: HypothesisHook = _noop
         self.on_full: FullHook = _noop
 
     def examples(self, sign: int) -> WordTable:
@@ -122,6 +124,7 @@ class KnowledgeBase:
         for i in range(examples.count):
             if examples[i] == word:
                 examples.remove_at(i)
+                self.on_revise(sign, word)
                 return
 
     def add_hypothesis(self, sign: int, word: int) -> bool:

@@ -154,6 +154,7 @@ class Learner:
         self.waiting_home = False
         kb.on_hypothesis = self._hypothesis_added
         kb.on_retract = self._hypothesis_retracted
+        kb.on_revise = self._example_revised
 
     # --- mode -------------------------------------------------------------------
 
@@ -574,3 +575,6 @@ class Learner:
 
     def _hypothesis_retracted(self, sign: int, word: int) -> None:
         self.emit(Event(self.t_ms, EventKind.RETRACTED, sign, 0, word))
+
+    def _example_revised(self, sign: int, word: int) -> None:
+        self.emit(Event(self.t_ms, EventKind.REVISED, sign, 0, word))

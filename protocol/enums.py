@@ -109,6 +109,7 @@ class EventKind(IntEnum):
     TABLE_FULL = 4  # a table had no room; rule = KbTable code, word = what was lost
     MODE = 5  # the mode changed; rule = new mode
     RETRACTED = 6  # a hypothesis was removed (improved variants only)
+    REVISED = 7  # an example was removed: a later outcome of its move went to the other sign (variant revise)
 
 
 class FlashStatus(IntEnum):

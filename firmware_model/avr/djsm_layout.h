@@ -105,6 +105,7 @@
 #define EV_TABLE_FULL                4
 #define EV_MODE                      5
 #define EV_RETRACTED                 6
+#define EV_REVISED                   7
 
 #define FS_OK                        0
 #define FS_SLOT_A_BAD                1

@@ -90,6 +90,7 @@ static void remove_example(uint8_t sign, uint16_t word)
     for (uint16_t i = 0; i < ex->count; i++)
         if (ex->w[i] == word) {
             table_remove_at(ex, i);
+            on_revise(sign, word);
             return;
         }
 }

@@ -43,6 +43,7 @@ bool kb_add_hypothesis(uint8_t sign, uint16_t word);
 /* What the closure reports, implemented by the runtime and the board. */
 void on_hypothesis(uint8_t sign, uint16_t word);
 void on_retract(uint8_t sign, uint16_t word);
+void on_revise(uint8_t sign, uint16_t word);
 void on_table_full(uint8_t table, uint16_t word);
 
 #endif

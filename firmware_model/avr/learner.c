@@ -452,6 +452,11 @@ void on_retract(uint8_t sign, uint16_t word)
     emit_event(learner.t_ms, EV_RETRACTED, sign, 0, word);
 }
 
+void on_revise(uint8_t sign, uint16_t word)
+{
+    emit_event(learner.t_ms, EV_REVISED, sign, 0, word);
+}
+
 /* Rules 1-4: S changed from s0 to s1 while `action` was held. */
 static void classify(uint16_t s0, uint8_t action, uint16_t s1, uint32_t t_ms)
 {

@@ -69,6 +69,7 @@ _EVENT_NAMES = {
     EventKind.TABLE_FULL: "table_full",
     EventKind.MODE: "mode",
     EventKind.RETRACTED: "retracted",
+    EventKind.REVISED: "revised",
 }
 _SIGNS: dict[int, str] = {Sign.POS: "+", Sign.NEG: "-"}
 

@@ -55,7 +55,7 @@ TickHook = Callable[["Session", Observation, Drive], None]
 #: Recoveries allowed within one tick before the session gives up on the firmware.
 MAX_RECOVERIES_PER_TICK = 3
 #: Event kinds after which the firmware's tables may differ from the session's copy.
-_KB_EVENTS = frozenset({EventKind.EXAMPLE, EventKind.HYPOTHESIS, EventKind.RETRACTED})
+_KB_EVENTS = frozenset({EventKind.EXAMPLE, EventKind.HYPOTHESIS, EventKind.RETRACTED, EventKind.REVISED})
 _LEARNING = (Mode.LEARN_RL, Mode.LEARN_TEACHER)
 
 
@@ -169,6 +169,13 @@ class Session:
                 else:
                     c.examples_neg += 1
                 c.rules[msg.rule] = c.rules.get(msg.rule, 0) + 1
+            elif msg.kind == EventKind.REVISED:
+                # The stored examples, as the firmware's tables hold them: the new verdict's
+                # EXAMPLE follows and counts on the other side.
+                if msg.sign == Sign.POS:
+                    c.examples_pos -= 1
+                else:
+                    c.examples_neg -= 1
             elif msg.kind == EventKind.DUPLICATE:
                 c.duplicates += 1
                 c.rules[msg.rule] = c.rules.get(msg.rule, 0) + 1

@@ -201,6 +201,13 @@ class DashboardState:
             if r["word"] in kb:
                 kb.remove(r["word"])
             self.recent.append(f"retracted ({r['sign']}) {r['word']}")
+        elif name == "revised":
+            # The example left its base for the other sign's; the EXAMPLE that follows counts it there.
+            if r["sign"] == "+":
+                self.examples_pos -= 1
+            else:
+                self.examples_neg -= 1
+            self.recent.append(f"revised: P({r['sign']}) {r['word']} gives way to the latest verdict")
         elif name == "table_full":
             self.table_full += 1
             self.recent.append(f"table {r['table']} full, lost {r['word']}")

@@ -86,7 +86,7 @@ def series(data: LogData) -> Series:
                 last_source = source
         elif kind == "event":
             name = r["event"]
-            if name in ("example", "hypothesis", "retracted"):
+            if name in ("example", "hypothesis", "retracted", "revised"):
                 out.learn_s.append(now)
                 out.learn.append((state.examples_pos, state.examples_neg,
                                   len(state.kb_pos), len(state.kb_neg)))

@@ -488,6 +488,8 @@ def test_revise_keeps_only_the_latest_verdict_of_a_move_in_a_state() -> None:
     b = make_word(sensor_vector((True, True, False, False)), Action.L)
     for revise in (False, True):
         kb = KnowledgeBase((16, 16, 16, 16), ban=True, revise=revise)
+        revised: list[tuple[int, int]] = []
+        kb.on_revise = lambda sign, word: revised.append((sign, word))
         kb.add_example(Sign.POS, a)
         kb.add_example(Sign.POS, b)
         kb.add_example(Sign.NEG, a)  # a later outcome of the same move in the same state
@@ -498,6 +500,8 @@ def test_revise_keeps_only_the_latest_verdict_of_a_move_in_a_state() -> None:
         assert (a in kb.examples(Sign.NEG)) == (not revise), revise
         # Revised, the hypothesis of a and b forms again: no (-)example contradicts it now.
         assert (kb.hypotheses(Sign.POS).words() == [a & b]) == revise, revise
+        # Each removal is reported (EVENT REVISED), so a host counting events counts the tables.
+        assert revised == ([(Sign.POS, a), (Sign.NEG, a)] if revise else []), revise
     learner, _ = make(on('forward', 'ban', 'revise'))
     assert learner.kb.revise and not make(on('forward', 'ban'))[0].kb.revise
 

@@ -223,6 +223,16 @@ def test_the_panel_says_what_is_left_and_how_each_start_went() -> None:
     assert "at most 180 s of robot time left" in plain_line(state)
 
 
+def test_example_counts_follow_a_revised_verdict() -> None:
+    state = _state()
+    before = (state.examples_pos, state.examples_neg)
+    state.apply(_event("example", robot_ms=10, sign="+", rule=4, word="10011010 01 1000"))
+    state.apply(_event("revised", robot_ms=20, sign="+", word="10011010 01 1000"))
+    state.apply(_event("example", robot_ms=20, sign="-", rule=3, word="10011010 01 1000"))
+    assert (state.examples_pos, state.examples_neg) == (before[0], before[1] + 1), "one example more: the latest"
+    assert "gives way to the latest verdict" in state.recent[-2]
+
+
 def test_hypothesis_counts_agree_with_the_knowledge_base_shown() -> None:
     state = _state()
     for word in ("01000000 0010", "00000100 0001"):
