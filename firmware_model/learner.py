@@ -60,6 +60,8 @@ _SEEN_BITS = 0b1111
 _SIDE_HELD = 0x10  # the side came from a crossing and is held until the row is off it
 _GREW_L = 0x20  # the line grew from at most two sensors to three, on the left
 _GREW_R = 0x40  # ... on the right
+#: The seen mask's bits of the inner sensors, 2 and 3 (bit k-1: sensor k).
+_INNER = 0b0110
 
 
 def _popcount(x: int) -> int:
@@ -126,6 +128,7 @@ class Learner:
         self.brief = features.brief
         self.ahead = features.ahead
         self.astern = features.astern
+        self.central = features.central
         #: Where each memory pair sits in the state (0: the variant has no such pair).
         self.side_pair = features.memory.index("side") + 1 if "side" in features.memory else 0
         self.sighted_pair = features.memory.index("sighted") + 1 if "sighted" in features.memory else 0
@@ -523,7 +526,10 @@ class Learner:
 
     def _ahead(self, s: int, fresh: Sequence[int]) -> bool:
         """Variant ``ahead``: F is drawn first among the untried moves ``fresh`` of a state
-        on the target (eager does so only once every move has been tried there)."""
+        on the target (eager does so only once every move has been tried there); with
+        ``central``, only while sensor 2 or 3 sees the line."""
+        if self.central and not seen_mask(s) & _INNER:
+            return False
         return self.ahead and Action.F in fresh and self.target(s)
 
     def _astern(self, s: int, fresh: Sequence[int]) -> bool:

@@ -97,6 +97,9 @@ class Features:
     #: With ``untried`` and ``retreat``: lost after the line was seen (since home or the
     #: start of the mode), B is the first of the untried moves drawn.
     astern: bool = False
+    #: With ``ahead``: F comes first only while an inner sensor (2 or 3) sees the line;
+    #: at an outer sensor alone the line is at the row's edge, where F may leave it.
+    central: bool = False
 
 
 FORWARD_MOVES = (Action.F, Action.L, Action.R)
@@ -136,4 +139,5 @@ def features_of(bits: int) -> Features:
         ahead=_on(bits, "ahead"),
         revise=_on(bits, "revise"),
         astern=_on(bits, "astern"),
+        central=_on(bits, "central"),
     )

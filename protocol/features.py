@@ -73,6 +73,8 @@ FEATURES: tuple[FeatureBit, ...] = (
                              "the latest verdict stands", ("ban",)),
     FeatureBit(25, "astern", "lost after the line was seen, B is the first of the untried moves drawn",
                ("untried", "retreat")),
+    FeatureBit(26, "central", "with ahead, F comes first only while sensor 2 or 3 sees the line",
+               ("ahead",)),
 )
 
 #: The memory pairs a variant's state carries, in word order (pair 1 first).

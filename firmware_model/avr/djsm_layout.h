@@ -183,7 +183,8 @@
 #define FEAT_AHEAD                   (1UL << 23)  /* on the target, F is the first of the untried moves drawn */
 #define FEAT_REVISE                  (1UL << 24)  /* an example removes the same state and move from the other sign's examples: the latest verdict stands */
 #define FEAT_ASTERN                  (1UL << 25)  /* lost after the line was seen, B is the first of the untried moves drawn */
-#define FEAT_KNOWN_MASK              0x03FFFFFFUL
+#define FEAT_CENTRAL                 (1UL << 26)  /* with ahead, F comes first only while sensor 2 or 3 sees the line */
+#define FEAT_KNOWN_MASK              0x07FFFFFFUL
 /* {switch, any of these}: one row per need of a switch ("a|b": either will do);
  * an image with a switch and none of the switches of one of its rows is refused. */
 #define FEATURE_NEEDS_TABLE \
@@ -198,9 +199,10 @@
     {FEAT_AHEAD, 0x00002000UL}, \
     {FEAT_REVISE, 0x00000004UL}, \
     {FEAT_ASTERN, 0x00002000UL}, \
-    {FEAT_ASTERN, 0x00000002UL} \
+    {FEAT_ASTERN, 0x00000002UL}, \
+    {FEAT_CENTRAL, 0x00800000UL} \
 
-#define FEATURE_NEEDS_COUNT          12
+#define FEATURE_NEEDS_COUNT          13
 
 /* --- DJSM runtime constants (firmware_model/learner.py, rng.py) --- */
 #define CROSSING_GAP_MS              100

@@ -30,6 +30,7 @@ static struct {
 } st;
 
 #define LINE_LOST   0xAA       /* every sensor "does not see": 10 10 10 10 */
+#define INNER_SENSORS 0x06     /* seen-mask bits of sensors 2 and 3 (bit k-1: sensor k) */
 #define STATE_MASK  0x0FFF     /* a word's state: 8 sensor bits, then 2 memory pairs */
 #define SEEN_BITS   0x0F
 #define SIDE_HELD   0x10
@@ -381,6 +382,8 @@ static uint8_t nearest(uint16_t s)
 static bool ahead(uint16_t s, const uint8_t *fresh, uint8_t k)
 {
     if (!on(FEAT_AHEAD) || !target(s))
+        return false;
+    if (on(FEAT_CENTRAL) && !(seen_mask((uint8_t)s) & INNER_SENSORS))
         return false;
     for (uint8_t i = 0; i < k; i++)
         if (fresh[i] == ACT_F)

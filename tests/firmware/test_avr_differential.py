@@ -119,9 +119,9 @@ OTHERS = [
     # F first among the untried moves on the target, with eager for once all are tried,
     # and the latest verdict standing.
     ("jsm_v1+untried+ahead+eager+revise", ConflictPolicy.FIRST, "P1 OR P2 OR P3 OR P4"),
-    # B first when lost after the line was seen: the one case here whose knowledge base
-    # it changes within the 600 ticks.
-    ("jsm_v1+revise+retreat+untried+astern+sighted", ConflictPolicy.VOTE, "P2"),
+    # B first when lost after the line was seen, and F first only with the line under
+    # an inner sensor: a case whose knowledge base each of the two changes in 600 ticks.
+    ("jsm_v1+revise+retreat+untried+astern+sighted+ahead+central", ConflictPolicy.VOTE, "P1 OR P2"),
 ]
 
 

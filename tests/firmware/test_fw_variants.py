@@ -527,3 +527,16 @@ def test_astern_draws_backward_first_when_lost_after_the_line_was_seen() -> None
     learner._clear_hold()
     assert learner.on_sensors(10, lost).action in (Action.F, Action.L, Action.R)
 
+
+
+def test_central_puts_forward_first_only_while_an_inner_sensor_sees() -> None:
+    soft = "P1 OR P2 OR P3 OR P4"
+    inner = sensor_vector((False, False, True, True))  # sensors 3 and 4: on the target
+    edge = sensor_vector((False, False, False, True))  # sensor 4 alone: on the target too
+    base = ('forward', 'untried', 'ahead')
+    for variant in (on(*base), on(*base, 'central')):
+        at_edge = {make(variant, seed=seed, target=soft)[0].draw(edge) for seed in range(1, 60)}
+        inside = {make(variant, seed=seed, target=soft)[0].draw(inner) for seed in range(1, 60)}
+        assert inside == {Action.F}, variant
+        central = bool(variant & BY_NAME['central'].mask)
+        assert at_edge == ({Action.F, Action.L, Action.R} if central else {Action.F}), variant
