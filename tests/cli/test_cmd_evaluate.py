@@ -38,6 +38,7 @@ def test_a_trained_robot_keeps_what_it_learned(flash_path: Path) -> None:
     assert flash_path.read_bytes() == before  # and changed nothing in flash
 
 
+@pytest.mark.slow
 def test_run_then_evaluate_from_the_flash_file_over_a_real_pty(tmp_path: Path) -> None:
     flash = tmp_path / "robot.flash"
 

@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from host import cli
 from host.commands.common import spec_from
 from host.lab.bench import TARGETS, format_bench, readme_speed, run_command
@@ -22,6 +24,7 @@ FIGURES = (
 )
 
 
+@pytest.mark.slow  # a whole `djsm bench --quick`: first in the queue, not last
 def test_bench_json_has_every_figure(tmp_path: Path) -> None:
     out = tmp_path / "bench.json"
     p = subprocess.run([sys.executable, "-m", "host.cli", "bench", "--quick", "--track", RING, "--json", str(out)],
