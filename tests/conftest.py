@@ -46,19 +46,15 @@ def _needs_avr(item: pytest.Item) -> bool:
     return backend == "avr" or "avr_built" in getattr(item, "fixturenames", ())
 
 
-def _long(item: pytest.Item) -> bool:
-    return item.get_closest_marker("slow") is not None or _needs_avr(item)
-
-
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """Files with a long test first; without the AVR toolchain its tests are left out and
-    said so once (not one skip line per test): nothing is installed by the tests.
+    """Without the AVR toolchain its tests are left out and said so once (not one skip
+    line per test): nothing is installed by the tests.
 
-    Under ``--dist loadfile`` a file is one unit of work, handed out in collection order:
-    a long file started last runs on alone while the other worker idles, so the long
-    ones go first and the short ones fill the end."""
-    long_files = {item.path for item in items if _long(item)}
-    items.sort(key=lambda item: item.path not in long_files)  # stable: a file stays in order
+    The order of files is pytest-xdist's: under ``--dist loadfile`` it hands out the
+    files with the most tests first (its ``--loadscope-reorder`` default).  The long
+    files first instead (``--no-loadscope-reorder`` after sorting them so) made
+    ``make test`` slower, 256 s against 224 s on 2 cores: two tests that each drive
+    several processes then run side by side and the cores are oversubscribed."""
     missing = avr.toolchain_missing()
     if not missing:
         return

@@ -24,7 +24,7 @@ FIGURES = (
 )
 
 
-@pytest.mark.slow  # a whole `djsm bench --quick`: first in the queue, not last
+@pytest.mark.slow  # a whole `djsm bench --quick`
 def test_bench_json_has_every_figure(tmp_path: Path) -> None:
     out = tmp_path / "bench.json"
     p = subprocess.run([sys.executable, "-m", "host.cli", "bench", "--quick", "--track", RING, "--json", str(out)],
