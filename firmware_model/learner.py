@@ -129,6 +129,10 @@ class Learner:
         self.ahead = features.ahead
         self.astern = features.astern
         self.central = features.central
+        self.settle = features.settle
+        #: Variant settle: a judgement waiting for the tick after a change of S,
+        #: (S held, its move, the S it changed to); None when none waits.
+        self.passing: tuple[int, int, int] | None = None
         #: Where each memory pair sits in the state (0: the variant has no such pair).
         self.side_pair = features.memory.index("side") + 1 if "side" in features.memory else 0
         self.sighted_pair = features.memory.index("sighted") + 1 if "sighted" in features.memory else 0
@@ -164,6 +168,7 @@ class Learner:
     def set_mode(self, mode: int, t_ms: int) -> None:
         self.mode = mode
         self._clear_hold()
+        self.passing = None
         self.approaching = self.approach and mode == Mode.LEARN_RL
         self.lost_t0 = NONE
         self.line_side = Action.R  # each start of work mode knows only what it sees
@@ -176,6 +181,7 @@ class Learner:
         """The host has put the robot back home (rule 5 is over)."""
         self.waiting_home = False
         self._clear_hold()
+        self.passing = None
         self.approaching = self.approach
         self.lost_t0 = NONE
         self.last_seen = 0
@@ -211,6 +217,8 @@ class Learner:
         lost = s == LINE_LOST
         if self.side_pair or self.sighted_pair:
             s |= self._memory()  # from here on S is the whole state, memory pairs included
+        if self.passing is not None:
+            self._settle(s, t_ms, learning)
         if self.hold_s != NONE:
             drive = self._judge_hold(s, t_ms, learning)
             if drive is not None:
@@ -257,7 +265,9 @@ class Learner:
                 return self._rule5(t_ms)
             self._clear_hold()
         elif s != self.hold_s:
-            if judged:
+            if judged and self.settle:
+                self.passing = (self.hold_s, self.hold_action, s)  # judged next tick
+            elif judged:
                 self._classify(self.hold_s, self.hold_action, s, t_ms)
             self._clear_hold()
         elif t_ms - self.hold_t0 >= self.timeout_ms and (random_hold or self.closed):
@@ -269,6 +279,21 @@ class Learner:
         elif random_hold:
             return self._drive(t_ms, self.hold_action, Source.RANDOM)
         return None
+
+    def _settle(self, s: int, t_ms: int, learning: bool) -> None:
+        """Variant ``settle``: the move held until the last tick's change of S is judged
+        now, by the state S settled in: the one it changed to if S is still that, else
+        this tick's S, and then the move begun in the one-tick state is not judged."""
+        held_s, action, changed_to = self.passing  # type: ignore[misc]
+        self.passing = None
+        if not learning:
+            return
+        if s == changed_to:
+            self._classify(held_s, action, changed_to, t_ms)
+            return
+        self._classify(held_s, action, s, t_ms)
+        if self.hold_s == changed_to:
+            self._clear_hold()  # a passage: its move had one tick to act
 
     def _goal(self, s: int, t_ms: int) -> Drive:
         """Variant ``goal``: the goal held for the whole timeout: the action is good here."""

@@ -100,6 +100,12 @@ class Features:
     #: With ``ahead``: F comes first only while an inner sensor (2 or 3) sees the line;
     #: at an outer sensor alone the line is at the row's edge, where F may leave it.
     central: bool = False
+    #: A state seen for a single tick is a passage, not an outcome: the move held before
+    #: it is judged by the state after it (rules 1-4), and the move chosen in it is not
+    #: judged.  At a corner's far edge the row sees "sensor 2 alone" for one tick between
+    #: "sensors 1 and 2" and nothing; the loss is then the verdict of the move that
+    #: drove into the corner, not of the one that had one tick to act.
+    settle: bool = False
 
 
 FORWARD_MOVES = (Action.F, Action.L, Action.R)
@@ -140,4 +146,5 @@ def features_of(bits: int) -> Features:
         revise=_on(bits, "revise"),
         astern=_on(bits, "astern"),
         central=_on(bits, "central"),
+        settle=_on(bits, "settle"),
     )

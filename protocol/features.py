@@ -75,6 +75,8 @@ FEATURES: tuple[FeatureBit, ...] = (
                ("untried", "retreat")),
     FeatureBit(26, "central", "with ahead, F comes first only while sensor 2 or 3 sees the line",
                ("ahead",)),
+    FeatureBit(27, "settle", "a state seen for one tick only is a passage: the move held before it is "
+                             "judged by the state after it, and its own move is not judged"),
 )
 
 #: The memory pairs a variant's state carries, in word order (pair 1 first).

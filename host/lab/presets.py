@@ -30,7 +30,7 @@ from protocol.features import BY_NAME, memory_pairs
 from host.errors import UsageError
 
 #: Where ``default`` points.  Moving it is a decision of the results (docs/results.md).
-DEFAULT_PRESET = "memory_v4"
+DEFAULT_PRESET = "memory_v5"
 #: The name that follows the recommendation.
 DEFAULT = "default"
 #: A preset's name is short enough to read in a table, a title and a usage line.
@@ -212,3 +212,7 @@ register("memory_v4", ("forward", "closed", "strict", "ban", "goal", "analogy", 
                        "sighted", "patient", "steady", "brief", "ahead", "revise", "astern"),
          "memory_v3 with the latest verdict of a move standing, and B tried first when lost after the "
          "line was seen")
+register("memory_v5", ("forward", "closed", "strict", "ban", "goal", "analogy", "cases", "untried", "exact", "retreat",
+                       "sighted", "patient", "steady", "brief", "ahead", "revise", "astern", "settle"),
+         "memory_v4 with a state seen for one tick only a passage: the move before it judged by the "
+         "state after it")

@@ -540,3 +540,33 @@ def test_central_puts_forward_first_only_while_an_inner_sensor_sees() -> None:
         assert inside == {Action.F}, variant
         central = bool(variant & BY_NAME['central'].mask)
         assert at_edge == ({Action.F, Action.L, Action.R} if central else {Action.F}), variant
+
+
+def test_settle_judges_the_move_before_a_one_tick_state_by_the_state_after_it() -> None:
+    # The far edge of a corner: "sensors 1 and 2", then "sensor 2 alone" for one tick, then
+    # nothing.  P2 holds in the first two, so only the move that lost sensor 2 is bad.
+    both, alone, lost = adc(1, 1, 0, 0), adc(0, 1, 0, 0), adc(0, 0, 0, 0)
+    for variant in (on('forward', 'strict'), on('forward', 'strict', 'settle')):
+        settle = bool(variant & BY_NAME['settle'].mask)
+        learner, _ = make(variant, seed=3)
+        into = learner.on_sensors(0, both).action  # drawn in "sensors 1 and 2", held
+        there = learner.on_sensors(10, alone).action  # one tick of "sensor 2 alone"
+        learner.on_sensors(20, lost)
+        pos, neg = learner.kb.examples(Sign.POS), learner.kb.examples(Sign.NEG)
+        w_into = make_word(sensor_vector((True, True, False, False)), into)
+        w_there = make_word(sensor_vector((False, True, False, False)), there)
+        if settle:
+            # Judged by where it led: the line lost (rule 3, strict); the passage's move is not judged.
+            assert w_into in neg and w_into not in pos, variant
+            assert w_there not in neg and w_there not in pos, variant
+        else:
+            assert w_into in pos and w_there in neg, variant
+    # A state that lasts two ticks is an outcome as before: the move into it is judged by it.
+    learner, _ = make(on('forward', 'strict', 'settle'), seed=3)
+    into = learner.on_sensors(0, both).action
+    there = learner.on_sensors(10, alone).action
+    learner.on_sensors(20, alone)
+    learner.on_sensors(30, lost)
+    learner.on_sensors(40, lost)  # the verdict of the move in "sensor 2 alone" waits a tick
+    assert make_word(sensor_vector((True, True, False, False)), into) in learner.kb.examples(Sign.POS)
+    assert make_word(sensor_vector((False, True, False, False)), there) in learner.kb.examples(Sign.NEG)
