@@ -184,7 +184,8 @@
 #define FEAT_REVISE                  (1UL << 24)  /* an example removes the same state and move from the other sign's examples: the latest verdict stands */
 #define FEAT_ASTERN                  (1UL << 25)  /* lost after the line was seen, B is the first of the untried moves drawn */
 #define FEAT_CENTRAL                 (1UL << 26)  /* with ahead, F comes first only while sensor 2 or 3 sees the line */
-#define FEAT_KNOWN_MASK              0x07FFFFFFUL
+#define FEAT_SETTLE                  (1UL << 27)  /* a state seen for one tick only is a passage: the move held before it is judged by the state after it, and its own move is not judged */
+#define FEAT_KNOWN_MASK              0x0FFFFFFFUL
 /* {switch, any of these}: one row per need of a switch ("a|b": either will do);
  * an image with a switch and none of the switches of one of its rows is refused. */
 #define FEATURE_NEEDS_TABLE \

@@ -27,6 +27,9 @@ static struct {
     uint8_t hold_action;
     uint8_t hold_source;
     uint32_t hold_t0;
+    int16_t passing_s;         /* variant settle: the state whose move waits a tick to be judged; -1: none */
+    uint8_t passing_action;
+    uint16_t passing_to;       /* the state it changed to */
 } st;
 
 #define LINE_LOST   0xAA       /* every sensor "does not see": 10 10 10 10 */
@@ -177,6 +180,8 @@ static void clear_hold(void)
     st.hold_source = SRC_RANDOM;
 }
 
+static inline void clear_passing(void) { st.passing_s = -1; }
+
 void learner_init(const config_t *cfg)
 {
     st.cfg = cfg;
@@ -196,6 +201,7 @@ void learner_init(const config_t *cfg)
     learner.homes = 0;
     learner.t_ms = 0;
     clear_hold();
+    clear_passing();
     st.waiting_home = false;
 }
 
@@ -203,6 +209,7 @@ void learner_set_mode(uint8_t mode, uint32_t t_ms)
 {
     learner.mode = mode;
     clear_hold();
+    clear_passing();
     st.approaching = on(FEAT_APPROACH) && mode == MODE_LEARN_RL;
     st.lost_valid = false;
     st.line_side = ACT_R;  /* each start of work mode knows only what it sees */
@@ -216,6 +223,7 @@ void learner_homed(void)
 {
     st.waiting_home = false;
     clear_hold();
+    clear_passing();
     st.approaching = on(FEAT_APPROACH);
     st.lost_valid = false;
     st.last_seen = 0;
@@ -585,6 +593,25 @@ static decision_t recover(uint32_t t_ms, bool learning)
     return drive(st.line_side, SRC_RANDOM);
 }
 
+/* Variant settle: the move held until the last tick's change of S is judged now, by the
+ * state S settled in: the one it changed to if S is still that, else this tick's S, and
+ * then the move begun in the one-tick state is not judged (a passage). */
+static void settle(uint16_t s, uint32_t t_ms, bool learning)
+{
+    uint16_t held_s = (uint16_t)st.passing_s, changed_to = st.passing_to;
+    uint8_t action = st.passing_action;
+    clear_passing();
+    if (!learning)
+        return;
+    if (s == changed_to) {
+        classify(held_s, action, changed_to, t_ms);
+        return;
+    }
+    classify(held_s, action, s, t_ms);
+    if (st.hold_s == (int16_t)changed_to)
+        clear_hold();
+}
+
 static void hold(uint16_t s, uint8_t action, uint32_t t_ms, uint8_t source)
 {
     st.hold_s = (int16_t)s;  /* a state is 12 bits: it fits */
@@ -630,6 +657,8 @@ decision_t learner_on_sensors(uint32_t t_ms, const uint16_t adc[4])
     }
     bool lost = sensors == LINE_LOST;
     uint16_t s = sensors | memory();  /* from here on S is the whole state, memory pairs included */
+    if (st.passing_s >= 0)
+        settle(s, t_ms, learning);
     if (st.hold_s >= 0) {
         bool random_hold = st.hold_source == SRC_RANDOM;
         bool judged = learning && (random_hold || on(FEAT_CLOSED));
@@ -640,8 +669,13 @@ decision_t learner_on_sensors(uint32_t t_ms, const uint16_t adc[4])
                 return rule5(t_ms);  /* the timeout ran out on the way to the target */
             clear_hold();
         } else if ((int16_t)s != st.hold_s) {
-            if (judged)
+            if (judged && on(FEAT_SETTLE)) {
+                st.passing_s = st.hold_s;  /* judged next tick, by the state S settles in */
+                st.passing_action = st.hold_action;
+                st.passing_to = s;
+            } else if (judged) {
                 classify((uint16_t)st.hold_s, st.hold_action, s, t_ms);
+            }
             clear_hold();
         } else if (!age_below(t_ms, st.hold_t0, timeout) && (random_hold || on(FEAT_CLOSED))) {
             if (judged && on(FEAT_GOAL) && target(s)) {

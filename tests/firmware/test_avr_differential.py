@@ -122,6 +122,8 @@ OTHERS = [
     # B first when lost after the line was seen, and F first only with the line under
     # an inner sensor: a case whose knowledge base each of the two changes in 600 ticks.
     ("jsm_v1+revise+retreat+untried+astern+sighted+ahead+central", ConflictPolicy.VOTE, "P1 OR P2"),
+    # A one-tick state a passage: the move before it judged by the state after it.
+    ("paper+forward+strict+settle", ConflictPolicy.SPECIFIC, "P2"),
 ]
 
 
