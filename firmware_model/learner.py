@@ -218,7 +218,8 @@ class Learner:
         if self.side_pair or self.sighted_pair:
             s |= self._memory()  # from here on S is the whole state, memory pairs included
         if self.passing is not None:
-            self._settle(s, t_ms, learning)
+            passing, self.passing = self.passing, None
+            self._settle(passing, s, t_ms, learning)
         if self.hold_s != NONE:
             drive = self._judge_hold(s, t_ms, learning)
             if drive is not None:
@@ -280,12 +281,12 @@ class Learner:
             return self._drive(t_ms, self.hold_action, Source.RANDOM)
         return None
 
-    def _settle(self, s: int, t_ms: int, learning: bool) -> None:
-        """Variant ``settle``: the move held until the last tick's change of S is judged
-        now, by the state S settled in: the one it changed to if S is still that, else
-        this tick's S, and then the move begun in the one-tick state is not judged."""
-        held_s, action, changed_to = self.passing  # type: ignore[misc]
-        self.passing = None
+    def _settle(self, passing: tuple[int, int, int], s: int, t_ms: int, learning: bool) -> None:
+        """Variant ``settle``: the move held until the last tick's change of S
+        (``passing``) is judged now, by the state S settled in: the one it changed to if S
+        is still that, else this tick's S, and then the move begun in the one-tick state
+        is not judged."""
+        held_s, action, changed_to = passing
         if not learning:
             return
         if s == changed_to:
