@@ -214,5 +214,5 @@ register("memory_v4", ("forward", "closed", "strict", "ban", "goal", "analogy", 
          "line was seen")
 register("memory_v5", ("forward", "closed", "strict", "ban", "goal", "analogy", "cases", "untried", "exact", "retreat",
                        "sighted", "patient", "steady", "brief", "ahead", "revise", "astern", "settle"),
-         "memory_v4 with a state seen for one tick only a passage: the move before it judged by the "
-         "state after it")
+         "memory_v4 with a one-tick state a passage: the move before it is judged by the state "
+         "after it")
