@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from host.commands.bench import machine
-from host.commands.common import add_engine_options, engine_from
+from host.commands.common import add_engine_options, engine_from, require_at_least_one
 from host.doc_blocks import read_block, read_text
 from host.lab.pages import regenerate
 from host.lab.studies import Plan, ablation_variants
@@ -22,6 +22,9 @@ def register(p: argparse.ArgumentParser) -> None:
                    help="folder of results.md; runs and figures go to OUT/results/")
     p.add_argument("--seeds", type=int, default=100, help="seeds per target and track for sections 1 and 2")
     p.add_argument("--ablation-seeds", type=int, default=30, help="seeds per variant and target of the ablation")
+    p.add_argument("--generalisation-seeds", type=int, default=None,
+                   help="seeds per target and track of the check on tracks and targets never tuned on "
+                        "(default: as --ablation-seeds)")
     p.add_argument("--baseline-seeds", type=int, default=10, help="seeds per budget of the Q-learning comparison")
     p.add_argument("--ablation", default="",
                    help="comma-separated variants for the ablation table (default: each feature of the default "
@@ -34,8 +37,12 @@ def register(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    plan = Plan(seeds=args.seeds, ablation_seeds=args.ablation_seeds, baseline_seeds=args.baseline_seeds,
-                teacher_seeds=args.teacher_seeds, ablation=tuple(v for v in args.ablation.split(",") if v))
+    plan = Plan(seeds=args.seeds, ablation_seeds=args.ablation_seeds, generalisation_seeds=args.generalisation_seeds,
+                baseline_seeds=args.baseline_seeds, teacher_seeds=args.teacher_seeds,
+                ablation=tuple(v for v in args.ablation.split(",") if v))
+    require_at_least_one(**{"seeds": plan.seeds, "ablation-seeds": plan.ablation_seeds,
+                            "generalisation-seeds": plan.generalisation_seed_count(),
+                            "baseline-seeds": plan.baseline_seeds, "teacher-seeds": plan.teacher_seeds})
     if args.readme:
         # A README without the block fails now, not after the sweeps.
         read_block(read_text(args.readme), "learning", args.readme)

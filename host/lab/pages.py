@@ -223,8 +223,7 @@ def readme_learning(plan: Plan, runs: dict[str, list[dict[str, Any]]]) -> str:
            if not (t in PAPER_TARGETS and tr in tracks)]
     rec = study_summary(runs["recommended"])
     lines = [
-        f"From `djsm results --seeds {plan.seeds} --ablation-seeds {plan.ablation_seeds} --baseline-seeds "
-        f"{plan.baseline_seeds} --teacher-seeds {plan.teacher_seeds} --readme README.md` (the whole page, its "
+        f"From `djsm results {plan.options()} --readme README.md` (the whole page, its "
         "figures and every run are in [docs/results.md](docs/results.md)). Good runs under DESIGN section 5 per "
         "target and track; beside each, the same runs untrained (training cut to "
         f"{CONTROL_TRAIN_S} s: nothing learned) and the count under the earlier definition (`result_v1`):",
@@ -406,10 +405,9 @@ def _page(plan: Plan, runs: dict[str, list[dict[str, Any]]], fig_dir: Path, base
         "with no (+)hypothesis (rule 5 judges every way from home bad).",
         "",
         f"Seeds: {plan.seeds} per target and track in sections 1 and 2, {plan.ablation_seeds} per variant and",
-        f"target for the reflex presets, the ablation and the generalisation check, {plan.baseline_seeds} per",
-        f"budget in section 3, {plan.teacher_seeds} per track in section 4 (`djsm results --seeds {plan.seeds} "
-        f"--ablation-seeds {plan.ablation_seeds} --baseline-seeds {plan.baseline_seeds} --teacher-seeds "
-        f"{plan.teacher_seeds}`).",
+        f"target for the reflex presets and the ablation, {plan.generalisation_seed_count()} per target and track for",
+        f"the generalisation check, {plan.baseline_seeds} per budget in section 3, {plan.teacher_seeds} per track",
+        f"in section 4 (`djsm results {plan.options()}`).",
         "",
         "## 1. The paper's method, reproduced (variant `paper`)",
         "",

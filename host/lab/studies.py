@@ -122,6 +122,9 @@ class Plan:
 
     seeds: int = 100
     ablation_seeds: int = 30
+    #: Seeds per target and track of the check on tracks and targets never tuned on
+    #: (None: ``ablation_seeds``).
+    generalisation_seeds: int | None = None
     baseline_seeds: int = 10
     teacher_seeds: int = 10
     recommended: str = DEFAULT_VARIANT
@@ -135,6 +138,16 @@ class Plan:
     budgets: tuple[float, ...] = (15.0, 30.0, 60.0, 120.0, 300.0)
     teacher_variants: tuple[str, ...] = ("paper", "paper+exact", DEFAULT_VARIANT)
 
+    def generalisation_seed_count(self) -> int:
+        """The seeds of the generalisation check: ``generalisation_seeds``, else the ablation's."""
+        return self.ablation_seeds if self.generalisation_seeds is None else self.generalisation_seeds
+
+    def options(self) -> str:
+        """The options of ``djsm results`` that give this plan's seeds."""
+        return (f"--seeds {self.seeds} --ablation-seeds {self.ablation_seeds} --generalisation-seeds "
+                f"{self.generalisation_seed_count()} --baseline-seeds {self.baseline_seeds} --teacher-seeds "
+                f"{self.teacher_seeds}")
+
     def studies(self) -> dict[str, Study]:
         """Every study and, for those a good rate is read from, its untrained control."""
         first = self.tracks[:1]
@@ -146,7 +159,7 @@ class Plan:
             "ablation": Study("ablation", self.ablation or ablation_variants(self.recommended), PAPER_TARGETS,
                               first, self.ablation_seeds),
             "generalisation": Study("generalisation", (self.recommended,), self.new_targets + PAPER_TARGETS[:1],
-                                    self.new_tracks + first, self.ablation_seeds),
+                                    self.new_tracks + first, self.generalisation_seed_count()),
         }
         controls = {f"{name} control": study.control() for name, study in main.items()}
         teacher = Study("teacher", self.teacher_variants, PAPER_TARGETS[:1], self.tracks, self.teacher_seeds,

@@ -54,9 +54,10 @@ def test_readme_speed_block_is_the_output_of_djsm_bench() -> None:
 def test_readme_learning_block_is_the_output_of_djsm_results() -> None:
     block = read_block(README.read_text(), "learning")
     counts = {name: int(n) for name, n in
-              re.findall(r"--(seeds|ablation-seeds|baseline-seeds|teacher-seeds) (\d+)", block)}
+              re.findall(r"--(seeds|ablation-seeds|generalisation-seeds|baseline-seeds|teacher-seeds) (\d+)", block)}
     plan = Plan(seeds=counts["seeds"], ablation_seeds=counts["ablation-seeds"],
-                baseline_seeds=counts["baseline-seeds"], teacher_seeds=counts["teacher-seeds"])
+                generalisation_seeds=counts["generalisation-seeds"], baseline_seeds=counts["baseline-seeds"],
+                teacher_seeds=counts["teacher-seeds"])
     store = RunStore(REPO / "docs" / "results" / "runs.jsonl")
     studies = plan.studies()
     runs = {name: run_study(studies[name], store, 1, lambda _: None, run=False)

@@ -18,8 +18,10 @@ from paths import RING
 
 @pytest.mark.slow
 def test_regenerate_writes_the_page_from_runs_and_resumes(tmp_path: Path) -> None:
+    # The ablation names variants other studies run too: the store makes each spec once,
+    # so the page's every section is there for the price of the runs behind sections 1-2.
     plan = Plan(seeds=1, ablation_seeds=1, baseline_seeds=1, teacher_seeds=1, tracks=(RING,),
-                new_tracks=(), new_targets=("P3",), ablation=("paper", "forward"), budgets=(10.0,),
+                new_tracks=(), new_targets=("P3",), ablation=("paper", "default"), budgets=(10.0,),
                 reflexes=("reflex_v2",), teacher_variants=("paper+exact",))
     logged: list[str] = []
     readme = tmp_path / "README.md"
@@ -94,3 +96,39 @@ def test_a_stored_run_is_found_by_what_it_ran_not_by_what_its_spelling_means_now
     assert store.get([RunSpec(variant="memory_v1", seed=1)]) == [result]
     assert store.missing([RunSpec(variant="default", seed=1)]) == ([RunSpec(variant="default", seed=1)]
                                                                    if canonical("default") != "memory_v1" else [])
+
+
+def test_the_generalisation_check_has_its_own_seed_count() -> None:
+    studies = Plan(seeds=4, ablation_seeds=3, generalisation_seeds=7).studies()
+    assert studies["generalisation"].seeds == studies["generalisation control"].seeds == 7
+    assert studies["ablation"].seeds == studies["reflex"].seeds == 3
+    assert "--ablation-seeds 3 --generalisation-seeds 7 " in Plan(ablation_seeds=3, generalisation_seeds=7).options()
+    assert Plan(ablation_seeds=3).studies()["generalisation"].seeds == 3, "by default the ablation's count"
+
+
+@pytest.mark.parametrize("option", ["--seeds", "--ablation-seeds", "--generalisation-seeds", "--baseline-seeds",
+                                    "--teacher-seeds"])
+def test_djsm_results_refuses_a_seed_count_below_one_before_anything_is_written(
+        tmp_path: Path, option: str, capsys: pytest.CaptureFixture[str]) -> None:
+    from host import cli
+
+    assert cli.main(["results", "--out", str(tmp_path), option, "0"]) == 2
+    assert f"{option} 0: give at least 1" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == [], "nothing is written"
+
+
+def test_djsm_results_takes_the_ablation_seeds_for_the_generalisation_check_unless_told(
+        monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    from host import cli
+    from host.commands import results
+
+    seen: list[Plan] = []
+
+    def regenerate_nothing(out: Path, plan: Plan, *args: object, **kwargs: object) -> Path:
+        seen.append(plan)
+        return out / "results.md"
+
+    monkeypatch.setattr(results, "regenerate", regenerate_nothing)
+    base = ["results", "--out", str(tmp_path), "--no-run", "--jobs", "1", "--ablation-seeds", "4"]
+    assert cli.main(base) == 0 and cli.main([*base, "--generalisation-seeds", "9"]) == 0
+    assert [(p.ablation_seeds, p.generalisation_seed_count()) for p in seen] == [(4, 4), (4, 9)]
