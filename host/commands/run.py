@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 from collections.abc import Sequence
 from contextlib import ExitStack
@@ -12,13 +11,12 @@ from typing import Any
 
 
 from protocol import Drive
-from protocol.limits import DEFAULT_BAUD
 from sim import Observation
 
 from host.commands.common import add_run_options, spec_from, write_json
 from host.errors import HostError, LinkError
 from host.lab import config_file
-from host.lab.experiment import TickCallback, evaluation_limit_s, run_experiment
+from host.lab.experiment import TickCallback, log_meta, run_experiment
 from host.logs.writer import add_log_options, open_session_log
 from host.outputs import OutputPath
 from host.runtime import kb_tools
@@ -116,11 +114,7 @@ def main(args: argparse.Namespace) -> int:
     track = spec.load_track()
     flash_size = Path(args.flash).stat().st_size if args.flash and Path(args.flash).is_file() else None
     with open_session_log(args, NAME) as log:
-        log.meta(spec=dataclasses.asdict(spec), where=where, track=track.to_dict(), baud=DEFAULT_BAUD,
-                 control_period_ms=spec.firmware_config().control_period_ms,
-                 # The longest an evaluation start may take: the dashboard's bound of what is left.
-                 start_limit_s=round(evaluation_limit_s(track, spec.firmware_config()), 3),
-                 memory=list(spec.variant_set().memory))
+        log.meta(**log_meta(spec, where, track))
 
         def compare(link: Link) -> None:
             # A robot flashed by hand (djsm flash) loses its settings to the run's: say which.

@@ -34,6 +34,7 @@ from protocol import (
     enum_name,
 )
 from protocol.config_image import IMAGE_SIZE
+from protocol.limits import DEFAULT_BAUD
 from sim import EdgeFollower, EvaluationError, LineWorld, Observation, SimError, Track, WorldConfig, load_track
 from sim.evaluation import OFF_LINE_WIDTHS, V1, V2, evaluation_starts
 
@@ -140,6 +141,18 @@ def check_teacher_laps(track: Track, config: FirmwareConfig, source: str) -> Non
 def evaluation_limit_s(track: Track, config: FirmwareConfig) -> float:
     """DESIGN section 5: two times the built-in teacher's time for two laps."""
     return time_limit_s(track, config)
+
+
+def log_meta(spec: RunSpec, where: str, track: Track) -> dict[str, Any]:
+    """The meta record of a run's session log (``djsm run --log``, ``djsm sweep
+    --log-dir``), so that replay and report read every run's log alike."""
+    config = spec.firmware_config()
+    return {"spec": dataclasses.asdict(spec), "where": where, "track": track.to_dict(), "baud": DEFAULT_BAUD,
+            "control_period_ms": config.control_period_ms,
+            # The longest an evaluation start may take: the dashboard's bound of what is left.
+            "start_limit_s": round(evaluation_limit_s(track, config), 3),
+            # Words print with the variant's memory pairs (SSSSSSSS MM CCCC).
+            "memory": list(spec.variant_set().memory)}
 
 
 # --- where the firmware is -----------------------------------------------------------

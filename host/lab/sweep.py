@@ -17,9 +17,8 @@ from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from protocol.limits import DEFAULT_BAUD
 
-from host.lab.experiment import RunSpec, run_experiment
+from host.lab.experiment import RunSpec, log_meta, run_experiment
 from host.lab.pool import Jobs, map_ordered
 from host.logs.writer import SessionLog
 
@@ -35,9 +34,7 @@ def run_one(spec: RunSpec, log_dir: str | Path | None = None) -> dict[str, Any]:
         return run_experiment(spec, where="inprocess")
     track = spec.load_track()
     with SessionLog(run_log_path(log_dir, spec), "sweep") as log:
-        # The meta of a `djsm run` log, so that replay and report show it the same way.
-        log.meta(spec=dataclasses.asdict(spec), where="inprocess", track=track.to_dict(), baud=DEFAULT_BAUD,
-                 control_period_ms=spec.firmware_config().control_period_ms)
+        log.meta(**log_meta(spec, "inprocess", track))
         result = run_experiment(spec, where="inprocess", on_tick=log.on_tick, attach=log.attach)
         log.event("result", result=result)
     return result

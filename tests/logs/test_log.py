@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import re
 import time
 from collections import Counter
 from pathlib import Path
@@ -376,3 +377,7 @@ def test_a_sweep_writes_logs_only_when_asked(tmp_path: Path, monkeypatch: pytest
         data = read_log(path)
         assert data.result == run and data.meta["spec"]["seed"] == run["seed"]
         assert len(data.frames("tx")) == run["link"]["frames_tx"]
+        # The meta of a `djsm run` log: the default's words print with their memory pair.
+        assert data.meta["memory"] == ["sighted"] and data.meta["start_limit_s"] > 0
+        words = [r["word"] for r in data.events("example")]
+        assert words and all(re.fullmatch(r"[01]{8} [01]{2} [01]{4}", w) for w in words), words[:3]
