@@ -39,7 +39,7 @@ def register(p: argparse.ArgumentParser) -> None:
     where = show.add_mutually_exclusive_group(required=True)
     where.add_argument("--port", metavar="DEVICE", help="the robot's serial device or pyserial URL")
     where.add_argument("--flash", metavar="FILE", help="a flash file, read without changing it")
-    add_log_options(show)
+    add_log_options(show, by_default=False)
     show.set_defaults(config_handler=_show)
 
 

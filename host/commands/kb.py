@@ -21,7 +21,7 @@ def register(p: argparse.ArgumentParser) -> None:
     dump.add_argument("--port", metavar="DEVICE", required=True, help="the robot's serial device or pyserial URL")
     dump.add_argument("--json", metavar="FILE", action=OutputPath, help="also write it as a knowledge-base file (JSON)")
     add_strict_option(dump)
-    add_log_options(dump)
+    add_log_options(dump, by_default=False)
     dump.set_defaults(kb_handler=_dump)
 
     load = sub.add_parser("load", help="replace the robot's knowledge base by a file's and save it to flash",
@@ -46,7 +46,7 @@ def register(p: argparse.ArgumentParser) -> None:
     show.add_argument("--flash", metavar="FILE", required=True, help="the flash (EEPROM) file")
     show.add_argument("--json", metavar="FILE", action=OutputPath, help="also write it as a knowledge-base file (JSON)")
     add_strict_option(show)
-    add_log_options(show)
+    add_log_options(show, by_default=False)
     show.set_defaults(kb_handler=_show)
 
 

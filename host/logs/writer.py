@@ -521,13 +521,20 @@ class SessionLog:
 # --- what commands call ----------------------------------------------------------------------
 
 
-def add_log_options(parser: argparse.ArgumentParser) -> None:
-    """``--log FILE``, ``--no-log`` and ``--mcap FILE`` on a command that runs a session."""
+def add_log_options(parser: argparse.ArgumentParser, by_default: bool = True) -> None:
+    """``--log FILE``, ``--no-log`` and ``--mcap FILE`` on a command that runs a session.
+
+    A command that only reads (``kb show``, ``config show``, ``kb dump``) passes
+    ``by_default=False``: it writes a log only when ``--log`` or ``--mcap`` asks for one."""
+    where = f"{DEFAULT_LOG_DIR}/djsm-<command>-<UTC time>.jsonl.gz"
     parser.add_argument("--log", metavar="FILE", action=OutputPath, kind=Out.FILE_IN_NEW_DIRS,
                         help="write the session log (JSON Lines; gzip-compressed when FILE ends in .gz) to FILE "
-                             f"(default {DEFAULT_LOG_DIR}/djsm-<command>-<UTC time>.jsonl.gz)")
-    parser.add_argument("--no-log", action="store_true", help="write no session log")
+                             + (f"(default {where})" if by_default else
+                                f"(default: none, this command only reads; with --mcap alone, {where})"))
+    parser.add_argument("--no-log", action="store_true",
+                        help="write no session log" + ("" if by_default else " (the default here)"))
     parser.add_argument("--mcap", metavar="FILE", action=OutputPath, help="also export the log as MCAP to FILE")
+    parser.set_defaults(log_by_default=by_default)
 
 
 def open_session_log(args: argparse.Namespace, command: str) -> SessionLog:
@@ -539,6 +546,8 @@ def open_session_log(args: argparse.Namespace, command: str) -> SessionLog:
             raise UsageError(f"--no-log cannot go with {'--log' if given else '--mcap'}: the MCAP export is made "
                              "from the log; give one or the other")
         return SessionLog(None, command)
+    if not given and not getattr(args, "mcap", None) and not getattr(args, "log_by_default", True):
+        return SessionLog(None, command)  # a command that only reads writes nothing unasked
     path = Path(given) if given else default_log_path(command)
     check_output(path, "--log" if given else "the log", Out.FILE_IN_NEW_DIRS)
     # Held until the robot is reached: a port that does not open leaves no log file.

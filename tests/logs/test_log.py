@@ -218,6 +218,31 @@ def test_open_session_log_defaults_to_logs_and_says_where(tmp_path: Path, monkey
     assert read_log(tmp_path / "x" / "mine.jsonl").header["command"] == "kb"
 
 
+def test_a_command_that_only_reads_writes_a_log_only_when_asked(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                                capsys: pytest.CaptureFixture[str]) -> None:
+    from host import cli
+
+    flash = tmp_path / "robot.flash"
+    assert cli.main(["run", "--inprocess", "--quiet", "--no-log", "--track", RING, "--max-train-s", "2",
+                     "--flash", str(flash)]) == 0
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    stored = flash.read_bytes()
+    assert cli.main(["kb", "show", "--flash", str(flash)]) == 0
+    assert cli.main(["config", "show", "--flash", str(flash)]) == 0
+    assert list(work.iterdir()) == [] and "log:" not in capsys.readouterr().err
+    assert flash.read_bytes() == stored
+    # Asked for, by name or by an MCAP export, it is written as every session's is.
+    assert cli.main(["kb", "show", "--flash", str(flash), "--log", "kb.jsonl"]) == 0
+    assert cli.main(["config", "show", "--flash", str(flash), "--mcap", "cfg.mcap"]) == 0
+    assert read_log(work / "kb.jsonl").header["command"] == "kb"
+    assert (work / "cfg.mcap").stat().st_size > 0 and [p.name[:12] for p in (work / "logs").iterdir()] == ["djsm-config-"]
+    # A session that drives the robot still logs by default.
+    assert cli.main(["evaluate", "--flash", str(flash), "--inprocess", "--quiet", "--track", RING]) == 0
+    assert sorted(p.name[:14] for p in (work / "logs").iterdir()) == ["djsm-config-20", "djsm-evaluate-"]
+
+
 def test_default_log_path_is_utc_stamped(tmp_path: Path) -> None:
     import datetime as dt
 
