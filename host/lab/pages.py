@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from host.doc_blocks import update_file
+from host.errors import UsageError
 from host.lab.experiment import RunSpec
 from host.lab.presets import canonical
 from host.lab.pool import Jobs
@@ -281,11 +282,18 @@ def regenerate(out: Path, plan: Plan, jobs: Jobs, log: Log, machine: dict[str, A
                readme: Path | None = None) -> Path:
     """Run what the store lacks (unless ``run`` is off), then write ``out/results.md``
     and its figures from the stored runs, and the learning block of ``readme``."""
-    out.mkdir(parents=True, exist_ok=True)
     fig_dir = out / "results"
-    fig_dir.mkdir(exist_ok=True)
     store = RunStore(fig_dir / "runs.jsonl")
-    runs = {name: run_study(study, store, jobs, log, run) for name, study in plan.studies().items()}
+    studies = plan.studies()
+    if not run:
+        # A page of whole tables, or none: a study with no stored run has nothing to show.
+        empty = [name for name, study in studies.items() if len(store.missing(study.specs())) == len(study.specs())]
+        if empty:
+            raise UsageError(f"--no-run: {fig_dir / 'runs.jsonl'} holds no run of {', '.join(empty)}; run without "
+                             "--no-run to make them, or give the seed counts the stored runs were made with")
+    out.mkdir(parents=True, exist_ok=True)
+    fig_dir.mkdir(exist_ok=True)
+    runs = {name: run_study(study, store, jobs, log, run) for name, study in studies.items()}
     if run:
         store.compact()  # what a changed judgement left behind goes; `--no-run` writes no run
     baseline_text = _baseline_section(plan, jobs, log, fig_dir, run)

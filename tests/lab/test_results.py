@@ -132,3 +132,14 @@ def test_djsm_results_takes_the_ablation_seeds_for_the_generalisation_check_unle
     base = ["results", "--out", str(tmp_path), "--no-run", "--jobs", "1", "--ablation-seeds", "4"]
     assert cli.main(base) == 0 and cli.main([*base, "--generalisation-seeds", "9"]) == 0
     assert [(p.ablation_seeds, p.generalisation_seed_count()) for p in seen] == [(4, 4), (4, 9)]
+
+
+def test_djsm_results_no_run_without_stored_runs_is_one_error_and_writes_nothing(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from host import cli
+
+    assert cli.main(["results", "--no-run", "--out", str(tmp_path), "--seeds", "1", "--ablation-seeds", "1",
+                     "--baseline-seeds", "1", "--teacher-seeds", "1"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("djsm results: error: --no-run: ") and "holds no run of reproduction" in err
+    assert err.count("\n") == 1 and list(tmp_path.iterdir()) == [], "nothing is written"
