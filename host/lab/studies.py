@@ -9,6 +9,7 @@ study paired with its untrained control.  :func:`run_study` makes what the
 from __future__ import annotations
 
 import dataclasses
+import re
 from collections.abc import Callable
 from typing import Any
 
@@ -116,6 +117,11 @@ def run_study(study: Study, store: RunStore, jobs: Jobs, log: Log, run: bool = T
     return store.get(specs)
 
 
+#: The seed options of ``djsm results``, in the order they print, and the Plan field of each.
+_SEED_OPTIONS = {"seeds": "seeds", "ablation-seeds": "ablation_seeds", "generalisation-seeds": "generalisation_seeds",
+                 "baseline-seeds": "baseline_seeds", "teacher-seeds": "teacher_seeds"}
+
+
 @dataclasses.dataclass(frozen=True)
 class Plan:
     """How many seeds each part of the page gets (the command's options)."""
@@ -144,9 +150,15 @@ class Plan:
 
     def options(self) -> str:
         """The options of ``djsm results`` that give this plan's seeds."""
-        return (f"--seeds {self.seeds} --ablation-seeds {self.ablation_seeds} --generalisation-seeds "
-                f"{self.generalisation_seed_count()} --baseline-seeds {self.baseline_seeds} --teacher-seeds "
-                f"{self.teacher_seeds}")
+        values = {field: getattr(self, field) for field in _SEED_OPTIONS.values()}
+        values["generalisation_seeds"] = self.generalisation_seed_count()
+        return " ".join(f"--{name} {values[field]}" for name, field in _SEED_OPTIONS.items())
+
+    @classmethod
+    def from_options(cls, text: str) -> "Plan":
+        """The plan whose seed options (:meth:`options`) appear in ``text``, a page's command line."""
+        found = dict(re.findall(r"--(" + "|".join(_SEED_OPTIONS) + r") (\d+)\b", text))
+        return cls(**{field: int(found[name]) for name, field in _SEED_OPTIONS.items() if name in found})
 
     def studies(self) -> dict[str, Study]:
         """Every study and, for those a good rate is read from, its untrained control."""

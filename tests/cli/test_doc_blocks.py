@@ -53,11 +53,7 @@ def test_readme_speed_block_is_the_output_of_djsm_bench() -> None:
 
 def test_readme_learning_block_is_the_output_of_djsm_results() -> None:
     block = read_block(README.read_text(), "learning")
-    counts = {name: int(n) for name, n in
-              re.findall(r"--(seeds|ablation-seeds|generalisation-seeds|baseline-seeds|teacher-seeds) (\d+)", block)}
-    plan = Plan(seeds=counts["seeds"], ablation_seeds=counts["ablation-seeds"],
-                generalisation_seeds=counts["generalisation-seeds"], baseline_seeds=counts["baseline-seeds"],
-                teacher_seeds=counts["teacher-seeds"])
+    plan = Plan.from_options(block)
     store = RunStore(REPO / "docs" / "results" / "runs.jsonl")
     studies = plan.studies()
     runs = {name: run_study(studies[name], store, 1, lambda _: None, run=False)
@@ -67,8 +63,7 @@ def test_readme_learning_block_is_the_output_of_djsm_results() -> None:
 
 
 def test_readme_example_block_is_a_stored_run_of_djsm_run() -> None:
-    counts = re.findall(r"--seeds (\d+)", read_block(README.read_text(), "learning"))
-    study = Plan(seeds=int(counts[0])).studies()["recommended"]
+    study = Plan.from_options(read_block(README.read_text(), "learning")).studies()["recommended"]
     store = RunStore(REPO / "docs" / "results" / "runs.jsonl")
     runs = {"recommended": run_study(study, store, 1, lambda _: None, run=False)}
     example = readme_example(runs)

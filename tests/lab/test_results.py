@@ -102,7 +102,10 @@ def test_the_generalisation_check_has_its_own_seed_count() -> None:
     studies = Plan(seeds=4, ablation_seeds=3, generalisation_seeds=7).studies()
     assert studies["generalisation"].seeds == studies["generalisation control"].seeds == 7
     assert studies["ablation"].seeds == studies["reflex"].seeds == 3
-    assert "--ablation-seeds 3 --generalisation-seeds 7 " in Plan(ablation_seeds=3, generalisation_seeds=7).options()
+    plan = Plan(seeds=5, ablation_seeds=3, generalisation_seeds=7, baseline_seeds=2, teacher_seeds=4)
+    assert plan.options() == ("--seeds 5 --ablation-seeds 3 --generalisation-seeds 7 --baseline-seeds 2 "
+                              "--teacher-seeds 4")
+    assert Plan.from_options(f"From `djsm results {plan.options()} --readme README.md`") == plan
     assert Plan(ablation_seeds=3).studies()["generalisation"].seeds == 3, "by default the ablation's count"
 
 
