@@ -40,9 +40,7 @@ def main(args: argparse.Namespace) -> int:
     plan = Plan(seeds=args.seeds, ablation_seeds=args.ablation_seeds, generalisation_seeds=args.generalisation_seeds,
                 baseline_seeds=args.baseline_seeds, teacher_seeds=args.teacher_seeds,
                 ablation=tuple(v for v in args.ablation.split(",") if v))
-    require_at_least_one(**{"seeds": plan.seeds, "ablation-seeds": plan.ablation_seeds,
-                            "generalisation-seeds": plan.generalisation_seed_count(),
-                            "baseline-seeds": plan.baseline_seeds, "teacher-seeds": plan.teacher_seeds})
+    require_at_least_one(**plan.seed_counts())
     if args.readme:
         # A README without the block fails now, not after the sweeps.
         read_block(read_text(args.readme), "learning", args.readme)

@@ -148,11 +148,15 @@ class Plan:
         """The seeds of the generalisation check: ``generalisation_seeds``, else the ablation's."""
         return self.ablation_seeds if self.generalisation_seeds is None else self.generalisation_seeds
 
+    def seed_counts(self) -> dict[str, int]:
+        """Each seed option of ``djsm results`` (without its ``--``) and its count here."""
+        counts = {name: getattr(self, field) for name, field in _SEED_OPTIONS.items()}
+        counts["generalisation-seeds"] = self.generalisation_seed_count()
+        return counts
+
     def options(self) -> str:
         """The options of ``djsm results`` that give this plan's seeds."""
-        values = {field: getattr(self, field) for field in _SEED_OPTIONS.values()}
-        values["generalisation_seeds"] = self.generalisation_seed_count()
-        return " ".join(f"--{name} {values[field]}" for name, field in _SEED_OPTIONS.items())
+        return " ".join(f"--{name} {count}" for name, count in self.seed_counts().items())
 
     @classmethod
     def from_options(cls, text: str) -> "Plan":
