@@ -16,6 +16,7 @@ from sim.evaluation import (
     teacher_two_lap_seconds,
 )
 from sim.progress import ProgressTracker
+from sim.sensors import SensorHysteresis
 from sim.teacher import MOVES, EdgeFollower, teacher_controller
 from sim.track import BUILTIN_TRACKS, DEFAULT_TRACK, Track, load_track
 from sim.world import LineWorld, Observation
@@ -32,6 +33,7 @@ __all__ = [
     "Observation",
     "PoseError",
     "ProgressTracker",
+    "SensorHysteresis",
     "SimError",
     "StartJudge",
     "StartResult",

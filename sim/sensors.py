@@ -14,11 +14,13 @@ the sequence still depends only on the seed.
 from __future__ import annotations
 
 import functools
+from collections.abc import Sequence
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from sim.errors import ConfigError
 from sim.track import Track
 
 ADC_MAX = 1023
@@ -189,3 +191,44 @@ class LineSensorArray:
             min(max(round(white + c * span + noise[k + 2]), 0), ADC_MAX),
             min(max(round(white + d * span + noise[k + 3]), 0), ADC_MAX),
         )
+
+
+class SensorHysteresis:
+    """ADC readings to the seen-mask, with the firmware's hysteresis.
+
+    Sensor k starts seeing the line when its reading is above ``threshold_on[k]`` and
+    stops when it is below ``threshold_off[k]``; in between it keeps its state.  Bit
+    k-1 of the mask is set when sensor k sees the line (``protocol.target``'s index).
+    It lives with the sensors because every reader of their counts on the host side
+    (the Q-learning baseline, the report of a log) must read them as the firmware does.
+    """
+
+    __slots__ = ("_off", "_on", "_seen")
+
+    def __init__(self, threshold_on: Sequence[int], threshold_off: Sequence[int]) -> None:
+        self._on = tuple(int(v) for v in threshold_on)
+        self._off = tuple(int(v) for v in threshold_off)
+        if len(self._on) != 4 or len(self._off) != 4:
+            raise ConfigError(f"thresholds need four values each, one per sensor; got {len(self._on)} on "
+                              f"and {len(self._off)} off")
+        self._seen = 0
+
+    def reset(self) -> None:
+        """Nothing seen, as the firmware boots."""
+        self._seen = 0
+
+    @property
+    def mask(self) -> int:
+        return self._seen
+
+    def update(self, adc: Sequence[int]) -> int:
+        """Apply one reading of the four sensors; return the seen-mask (0..15)."""
+        seen = self._seen
+        for k in range(4):
+            v = adc[k]
+            if v > self._on[k]:
+                seen |= 1 << k
+            elif v < self._off[k]:
+                seen &= ~(1 << k)
+        self._seen = seen
+        return seen

@@ -17,7 +17,7 @@ from gymnasium import spaces
 
 from protocol import FirmwareConfig, TargetExpressionError, compile_target
 from protocol.target import truth
-from sim import LineWorld, Observation, SimError, Track, WorldConfig, load_track
+from sim import LineWorld, Observation, SensorHysteresis, SimError, Track, WorldConfig, load_track
 from sim.track import Pose
 
 from host.errors import UsageError
@@ -29,46 +29,9 @@ START_LINE = "line"
 DEFAULT_MAX_EPISODE_S = 60.0
 
 
-class SensorHysteresis:
-    """ADC readings to the seen-mask, with the firmware's hysteresis.
-
-    Sensor k starts seeing the line when its reading is above ``threshold_on[k]`` and
-    stops when it is below ``threshold_off[k]``; in between it keeps its state.  Bit
-    k-1 of the mask is set when sensor k sees the line (``protocol.target``'s index).
-    """
-
-    __slots__ = ("_off", "_on", "_seen")
-
-    def __init__(self, threshold_on: Sequence[int], threshold_off: Sequence[int]) -> None:
-        self._on = tuple(int(v) for v in threshold_on)
-        self._off = tuple(int(v) for v in threshold_off)
-        if len(self._on) != 4 or len(self._off) != 4:
-            raise UsageError("thresholds need four values each, one per sensor")
-        self._seen = 0
-
-    @classmethod
-    def of(cls, config: FirmwareConfig) -> SensorHysteresis:
-        return cls(config.threshold_on, config.threshold_off)
-
-    def reset(self) -> None:
-        """Nothing seen, as the firmware boots."""
-        self._seen = 0
-
-    @property
-    def mask(self) -> int:
-        return self._seen
-
-    def update(self, adc: Sequence[int]) -> int:
-        """Apply one reading of the four sensors; return the seen-mask (0..15)."""
-        seen = self._seen
-        for k in range(4):
-            v = adc[k]
-            if v > self._on[k]:
-                seen |= 1 << k
-            elif v < self._off[k]:
-                seen &= ~(1 << k)
-        self._seen = seen
-        return seen
+def firmware_reading(config: FirmwareConfig) -> SensorHysteresis:
+    """The sensors read with ``config``'s thresholds and hysteresis, as the firmware does."""
+    return SensorHysteresis(config.threshold_on, config.threshold_off)
 
 
 def mask_bits(mask: int) -> np.ndarray:
@@ -178,7 +141,7 @@ class LineFollowEnv(gym.Env[np.ndarray, np.int64]):
         self.start = start
         self.timeout_penalty = float(timeout_penalty)
         self._pwm = tuple((int(left), int(right)) for left, right in firmware.pwm)
-        self._sensors = SensorHysteresis.of(firmware)
+        self._sensors = firmware_reading(firmware)
         self.observation_space = spaces.MultiBinary(4)
         self.action_space = spaces.Discrete(len(MOVES))
         try:

@@ -13,12 +13,12 @@ from typing import Any
 import numpy as np
 
 from protocol import FirmwareConfig
-from sim import LineWorld, Observation, Track, WorldConfig
+from sim import LineWorld, Observation, SensorHysteresis, Track, WorldConfig
 from sim.evaluation import Controller
 
 from host.errors import UsageError
 from host.lab.evaluation import evaluate_controller, verdicts
-from host.lab.gym_env import MOVES, LineFollowEnv, SensorHysteresis, bits_mask
+from host.lab.gym_env import MOVES, LineFollowEnv, bits_mask, firmware_reading
 
 N_STATES = 16
 
@@ -71,7 +71,7 @@ class QPolicy:
         Its thresholds start as at boot (nothing seen), and a move is held for the
         decision period the table was trained with.  Call it again for each start.
         """
-        sensors = SensorHysteresis.of(self.firmware)
+        sensors = firmware_reading(self.firmware)
         pwm = tuple((int(left), int(right)) for left, right in self.firmware.pwm)
         table = [pwm[self.action(m)] for m in range(N_STATES)]
         hold = self.decision_ticks
@@ -156,7 +156,7 @@ def evaluate(policy: QPolicy, track: Track, world_config: WorldConfig = WorldCon
 
     def fresh() -> None:  # each start begins as at boot
         current[:] = [policy.controller()]
-        sensors[:] = [SensorHysteresis.of(policy.firmware)]
+        sensors[:] = [firmware_reading(policy.firmware)]
 
     def control(observation: Observation) -> tuple[int, int, bool]:
         left, right = current[0](observation)

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from firmware_model.sensing import LineSensors
 from host.errors import UsageError
-from host.lab.gym_env import LineFollowEnv, SensorHysteresis, bits_mask, mask_bits
+from host.lab.gym_env import LineFollowEnv, bits_mask, firmware_reading, mask_bits
 from protocol import FirmwareConfig, compile_target
 from protocol.target import truth
 from protocol.words import seen_mask
@@ -74,7 +74,7 @@ def test_reward_is_the_target_truth_table_of_the_state_after_the_step(target: st
 @given(st.lists(st.tuples(*[st.integers(0, 1023)] * 4), min_size=1, max_size=40))
 def test_thresholds_are_the_firmware_hysteresis(readings: list[tuple[int, int, int, int]]) -> None:
     config = FirmwareConfig()
-    ours = SensorHysteresis.of(config)
+    ours = firmware_reading(config)
     firmware = LineSensors(config.threshold_on, config.threshold_off)
     for adc in readings:
         assert ours.update(adc) == seen_mask(firmware.update(adc))
