@@ -152,7 +152,9 @@ def log_meta(spec: RunSpec, where: str, track: Track) -> dict[str, Any]:
             # The longest an evaluation start may take: the dashboard's bound of what is left.
             "start_limit_s": round(evaluation_limit_s(track, config), 3),
             # Words print with the variant's memory pairs (SSSSSSSS MM CCCC).
-            "memory": list(spec.variant_set().memory)}
+            "memory": list(spec.variant_set().memory),
+            # How the firmware reads the sensors: the report reads the states from them.
+            "thresholds": {"on": list(config.threshold_on), "off": list(config.threshold_off)}}
 
 
 # --- where the firmware is -----------------------------------------------------------

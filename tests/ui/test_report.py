@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -14,7 +15,10 @@ from host.lab.experiment import RunSpec, run_experiment
 from host.lab.sweep import map_runs, seed_specs, summary_figure
 from host.logs.reader import read_log
 from host.logs.writer import SessionLog
-from host.ui.report import make_report, series
+from firmware_model.sensing import LineSensors
+from host.ui.report import ENDING_MS, endings, make_report, series
+from protocol import FirmwareConfig
+from protocol.words import seen_mask
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -53,6 +57,47 @@ def test_the_figures_plot_what_the_log_holds(run: LoggedRun) -> None:
     assert s.learn[-1][:2] == (run.counters.examples_pos, run.counters.examples_neg)
     assert [p for p, _ in s.phases] == ["training"] + ["evaluation"] * 4
     assert s.unknown_s and all(a <= b for a, b in zip(s.ticks_s, s.ticks_s[1:]))
+
+
+def test_each_failed_start_s_ending_is_the_moves_the_firmware_drove_there(run: LoggedRun, tmp_path: Path) -> None:
+    # The fixture is the paper's robot on the ring: every start fails on time, the robot
+    # driving F and B in turn where the line's edge flickers between sensors 1 and 2.
+    data = read_log(run.log)
+    found = endings(data)
+    failed = [k + 1 for k, s in enumerate(run.result["evaluation"]["starts"]) if not s["passed"]]
+    assert [e.start for e in found] == failed and failed
+    # The same stretch read again with the firmware model's own sensor reading.
+    config = FirmwareConfig()
+    frames: dict[int, list[dict[str, Any]]] = {}  # evaluation start -> its SENSORS and DRIVE frames
+    start = None
+    for r in data.records:
+        if r["rec"] == "event" and r["event"] == "phase":
+            start = r["start"] + 1 if r["phase"] == "evaluation" else None
+        elif start is not None and r["rec"] == "frame" and r["type"] in ("SENSORS", "DRIVE"):
+            frames.setdefault(start, []).append(r)
+    for e in found:
+        sensors = LineSensors(config.threshold_on, config.threshold_off)
+        mask_at, drives = {}, []
+        for r in frames[e.start]:
+            f = r["fields"]
+            if r["type"] == "SENSORS":
+                mask_at[f["t_ms"]] = seen_mask(sensors.update(f["adc"]))
+            else:
+                drives.append((f["t_ms"], mask_at[f["t_ms"]], f["action"]))
+        since = drives[-1][0] - ENDING_MS
+        begun: dict[tuple[int, int], int] = {}
+        last = None
+        for t_ms, mask, action in drives:
+            if t_ms >= since and (mask, action) != last:
+                last = (mask, action)
+                begun[last] = begun.get(last, 0) + 1
+        assert sorted(begun.values()) == sorted(e.begun.values())
+        assert {"-FBLR"[a] for _, a in begun} == e.moves
+        assert e.reason == run.result["evaluation"]["starts"][e.start - 1]["reason"]
+    page = (make_report(run.log, tmp_path / "out")[-1]).read_text()
+    assert "How each start that failed ended" in page
+    assert all(f"| {e.start} | {e.reason} |" in page for e in found)
+    assert any(e.moves == {"F", "B"} and "back and forth on one spot" in e.what() for e in found)
 
 
 def test_djsm_report_on_a_log_without_a_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
