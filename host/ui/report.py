@@ -305,27 +305,32 @@ def endings(data: LogData) -> list[Ending]:
     thresholds = data.meta.get("thresholds") or {}
     config = FirmwareConfig()
     on, off = thresholds.get("on", config.threshold_on), thresholds.get("off", config.threshold_off)
-    ticks: dict[int, list[tuple[int, int, int]]] = {}  # start -> (robot_ms, mask, action)
-    laps: dict[int, list[tuple[int, float]]] = {}
+    # The world's clock restarts at each start, and a start's first frames may come
+    # before its phase event: a run of ticks is cut where the clock goes back, and the
+    # evaluation's starts are the last runs.
+    runs: list[list[tuple[int, int, int]]] = []  # (robot_ms, mask, action)
     reading = SensorHysteresis(on, off)
-    start: int | None = None
     mask_at: dict[int, int] = {}
+    last_t: int | None = None
     for r in data.records:
-        kind = r["rec"]
-        if kind == "event" and r["event"] == "phase":
-            start = r["start"] if r["phase"] == "evaluation" else None
-            reading.reset()  # each start is a robot booted afresh
-            mask_at = {}
-        elif start is None:
+        if r["rec"] != "frame" or "fields" not in r:
             continue
-        elif kind == "frame" and "fields" in r:
-            fields = r["fields"]
-            if r["type"] == "SENSORS":
-                mask_at[fields["t_ms"]] = reading.update(fields["adc"])
-            elif r["type"] == "DRIVE" and fields["t_ms"] in mask_at:
-                ticks.setdefault(start, []).append((fields["t_ms"], mask_at.pop(fields["t_ms"]), fields["action"]))
-        elif kind == "pose" and r.get("phase") == "evaluation":
-            laps.setdefault(start, []).append((r["robot_ms"], r["laps"]))
+        fields = r["fields"]
+        if r["type"] in ("SENSORS", "TEACH"):
+            t_ms = fields["t_ms"]
+            if last_t is None or t_ms < last_t:
+                runs.append([])
+                reading.reset()  # each start is a robot booted afresh
+                mask_at = {}
+            last_t = t_ms
+            mask_at[t_ms] = reading.update(fields["adc"])
+        elif r["type"] == "DRIVE" and fields["t_ms"] in mask_at:
+            runs[-1].append((fields["t_ms"], mask_at.pop(fields["t_ms"]), fields["action"]))
+    ticks = dict(enumerate(runs[-len(starts):])) if len(runs) >= len(starts) else {}
+    laps: dict[int, list[tuple[int, float]]] = {}
+    for r in data.records:
+        if r["rec"] == "pose" and r.get("phase") == "evaluation":
+            laps.setdefault(r["start"], []).append((r["robot_ms"], r["laps"]))
     out = []
     for k, s in enumerate(starts):
         if s["passed"] or not ticks.get(k):

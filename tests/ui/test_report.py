@@ -80,6 +80,8 @@ def test_each_failed_start_s_ending_is_the_moves_the_firmware_drove_there(run: L
         mask_at, drives = {}, []
         for r in frames[e.start]:
             f = r["fields"]
+            if drives and f["t_ms"] < drives[-1][0]:
+                break  # the next start's first tick, logged before its phase event
             if r["type"] == "SENSORS":
                 mask_at[f["t_ms"]] = seen_mask(sensors.update(f["adc"]))
             else:
