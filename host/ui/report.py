@@ -357,7 +357,7 @@ def endings_markdown(found: list[Ending]) -> list[str]:
         return []
     lines = [f"How each start that failed ended: the moves begun in its last {ENDING_MS // 1000} s of robot "
              "time, by the sensor part of the state (`11223344`), as the firmware reads it.", "",
-             "| start | reason | laps | laps in those s | what it drove |", "|---|---|---|---|---|"]
+             f"| start | reason | laps | laps in the last {ENDING_MS // 1000} s | what it drove |", "|---|---|---|---|---|"]
     lines += [f"| {e.start} | {e.reason} | {e.laps:.2f} | {e.laps_at_end:+.3f} | {e.what()} |" for e in found]
     return [*lines, ""]
 
