@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 from mcap.reader import make_reader
-from test_log import RING, LoggedRun, logged_run
+from logharness import RING, LoggedRun, logged_run
 
 from host import cli
 from host.logs.mcap import export_mcap

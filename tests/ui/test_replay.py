@@ -7,7 +7,7 @@ import io
 from pathlib import Path
 
 import pytest
-from test_log import LoggedRun, logged_run
+from logharness import LoggedRun, logged_run
 
 from host import cli
 from host.errors import UsageError

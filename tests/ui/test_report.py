@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 import pytest
 from matplotlib.image import imread
-from test_log import RING, LoggedRun, logged_run
+from logharness import RING, LoggedRun, logged_run
 
 from host import cli
 from host.lab.experiment import RunSpec, run_experiment
