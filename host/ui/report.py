@@ -4,7 +4,7 @@ From one log: the track with the robot's path coloured by phase and the HOMEs ma
 (``path.png``), examples and hypotheses over robot time with the unknown-state
 encounters (``learning.png``), the sensors and actions over time (``timeline.png``),
 and ``summary.md``, one page with the images and the numbers, and how each evaluation
-start that failed ended (:func:`endings`).  Matplotlib draws on
+start that failed ended (:mod:`host.ui.endings`).  Matplotlib draws on
 its Agg backend through ``Figure`` objects, so no display or pyplot state is involved.
 
 The x axis of every time plot is the session's robot time: the control ticks of all
@@ -27,11 +27,11 @@ from matplotlib.colors import ListedColormap  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
-from protocol import Action, FirmwareConfig, Source  # noqa: E402
+from protocol import Action, Source  # noqa: E402
 from protocol.words import parse_word  # noqa: E402
-from sim import SensorHysteresis  # noqa: E402
 
 from host.ui.dashboard import DashboardState  # noqa: E402
+from host.ui.endings import endings, endings_markdown  # noqa: E402
 from host.errors import LogError  # noqa: E402
 from host.ui.tables import format_kb, format_run_kb  # noqa: E402
 from host.logs.reader import LogData, read_log  # noqa: E402
@@ -42,11 +42,6 @@ PHASE_COLOURS = {"training": "tab:blue", "evaluation": "tab:orange"}
 ZOOM_S = 10.0
 _ACTION_COLOURS = ["#bbbbbb", "tab:green", "tab:red", "tab:blue", "tab:purple"]  # STOP F B L R
 _SOURCE_COLOURS = ["#dddddd", "tab:green", "tab:orange", "tab:blue", "tab:red"]  # idle hyp random teacher home
-#: How much of a failed start's end :func:`endings` looks at, ms of robot time.
-ENDING_MS = 10_000
-#: Less progress than this over :data:`ENDING_MS` (laps) is no way made.
-NO_WAY_LAPS = 0.01
-_MOVE_NAMES = "-FBLR"  # index = Action
 
 
 @dataclasses.dataclass
@@ -255,111 +250,6 @@ def _title(data: LogData, what: str) -> str:
 def _save(fig: Figure, path: Path) -> Path:
     fig.savefig(path, dpi=DPI)
     return path
-
-
-# --- how the failed starts ended ------------------------------------------------------------
-
-
-@dataclasses.dataclass
-class Ending:
-    """The last :data:`ENDING_MS` of one evaluation start that failed."""
-
-    start: int  # 1..4
-    reason: str
-    laps: float
-    laps_at_end: float  # progress over the stretch, laps
-    #: (sensor part of the state, move): the times the move was begun in that state there.
-    begun: dict[tuple[str, str], int]
-
-    @property
-    def moves(self) -> set[str]:
-        return {move for _, move in self.begun}
-
-    def what(self) -> str:
-        """The stretch in words: its two most begun moves and what they add up to."""
-        top = sorted(self.begun.items(), key=lambda kv: -kv[1])[:2]
-        said = ", ".join(f"{move} in `{state}` {n}×" for (state, move), n in top)
-        if abs(self.laps_at_end) >= NO_WAY_LAPS:
-            return f"{said}: way made, too slowly"
-        if self.moves == {"F", "B"}:
-            return f"{said}: back and forth on one spot"
-        return f"{said}: no way made"
-
-
-def _sensor_part(mask: int) -> str:
-    """The 8 sensor bits of a seen-mask as the paper prints them (``10`` off, ``01`` on)."""
-    return "".join("01" if mask >> k & 1 else "10" for k in range(4))
-
-
-def endings(data: LogData) -> list[Ending]:
-    """How each evaluation start that failed ended: the moves it began in its last
-    :data:`ENDING_MS` of robot time, by the sensor part of the state the firmware read
-    (the thresholds of the log's meta record, else the defaults), and the way it made.
-
-    A start that fails on time and stays near the line has a loop to show: a move that
-    loses the line and one that finds it again, begun over and over."""
-    result = data.result
-    if result is None:
-        return []
-    starts = result["evaluation"]["starts"]
-    thresholds = data.meta.get("thresholds") or {}
-    config = FirmwareConfig()
-    on, off = thresholds.get("on", config.threshold_on), thresholds.get("off", config.threshold_off)
-    # The world's clock restarts at each start, and a start's first frames may come
-    # before its phase event: a run of ticks is cut where the clock goes back, and the
-    # evaluation's starts are the last runs.
-    runs: list[list[tuple[int, int, int]]] = []  # (robot_ms, mask, action)
-    reading = SensorHysteresis(on, off)
-    mask_at: dict[int, int] = {}
-    last_t: int | None = None
-    for r in data.records:
-        if r["rec"] != "frame" or "fields" not in r:
-            continue
-        fields = r["fields"]
-        if r["type"] in ("SENSORS", "TEACH"):
-            t_ms = fields["t_ms"]
-            if last_t is None or t_ms < last_t:
-                runs.append([])
-                reading.reset()  # each start is a robot booted afresh
-                mask_at = {}
-            last_t = t_ms
-            mask_at[t_ms] = reading.update(fields["adc"])
-        elif r["type"] == "DRIVE" and fields["t_ms"] in mask_at:
-            runs[-1].append((fields["t_ms"], mask_at.pop(fields["t_ms"]), fields["action"]))
-    ticks = dict(enumerate(runs[-len(starts):])) if len(runs) >= len(starts) else {}
-    laps: dict[int, list[tuple[int, float]]] = {}
-    for r in data.records:
-        if r["rec"] == "pose" and r.get("phase") == "evaluation":
-            laps.setdefault(r["start"], []).append((r["robot_ms"], r["laps"]))
-    out = []
-    for k, s in enumerate(starts):
-        if s["passed"] or not ticks.get(k):
-            continue
-        run = ticks[k]
-        since = run[-1][0] - ENDING_MS
-        begun: dict[tuple[str, str], int] = {}
-        last: tuple[int, int] | None = None
-        for t_ms, mask, action in run:
-            if t_ms < since:
-                continue
-            if (mask, action) != last:
-                key = (_sensor_part(mask), _MOVE_NAMES[action])
-                begun[key] = begun.get(key, 0) + 1
-                last = (mask, action)
-        way = [v for t_ms, v in laps.get(k, []) if t_ms >= since]
-        out.append(Ending(k + 1, s["reason"], s["laps"], way[-1] - way[0] if way else 0.0, begun))
-    return out
-
-
-def endings_markdown(found: list[Ending]) -> list[str]:
-    """The lines of the summary's table of :func:`endings` (none when no start failed)."""
-    if not found:
-        return []
-    lines = [f"How each start that failed ended: the moves begun in its last {ENDING_MS // 1000} s of robot "
-             "time, by the sensor part of the state (`11223344`), as the firmware reads it.", "",
-             f"| start | reason | laps | laps in the last {ENDING_MS // 1000} s | what it drove |", "|---|---|---|---|---|"]
-    lines += [f"| {e.start} | {e.reason} | {e.laps:.2f} | {e.laps_at_end:+.3f} | {e.what()} |" for e in found]
-    return [*lines, ""]
 
 
 # --- the page ---------------------------------------------------------------------------------

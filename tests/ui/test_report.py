@@ -16,7 +16,8 @@ from host.lab.sweep import map_runs, seed_specs, summary_figure
 from host.logs.reader import read_log
 from host.logs.writer import SessionLog
 from firmware_model.sensing import LineSensors
-from host.ui.report import ENDING_MS, endings, make_report, series
+from host.ui.endings import ENDING_MS, endings
+from host.ui.report import make_report, series
 from protocol import FirmwareConfig
 from protocol.words import seen_mask
 
@@ -100,6 +101,21 @@ def test_each_failed_start_s_ending_is_the_moves_the_firmware_drove_there(run: L
     assert "How each start that failed ended" in page
     assert all(f"| {e.start} | {e.reason} |" in page for e in found)
     assert any(e.moves == {"F", "B"} and "back and forth on one spot" in e.what() for e in found)
+
+
+def test_report_endings_tallies_the_failed_starts_of_several_logs(run: LoggedRun, tmp_path: Path,
+                                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    found = endings(read_log(run.log))
+    loops = sum(e.is_loop() for e in found)
+    assert cli.main(["report", "--endings", str(run.log), str(run.log)]) == 0
+    printed = capsys.readouterr().out
+    rows = [line for line in printed.splitlines() if line.startswith(f"| {run.log.name} | ")]
+    assert len(rows) == 2 * len(found)
+    assert (f"2 logs, 2 with a failed start; {2 * len(found)} failed starts, {2 * loops} of them back and forth "
+            f"on one spot (in {2 if loops else 0} logs).") in printed
+    assert not list(tmp_path.iterdir()), "--endings writes nothing"
+    assert cli.main(["report", str(run.log), str(run.log), "-o", str(tmp_path / "out")]) == 2
+    assert "-o draws one log" in capsys.readouterr().err and not (tmp_path / "out").exists()
 
 
 def test_djsm_report_on_a_log_without_a_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

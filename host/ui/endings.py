@@ -1,0 +1,158 @@
+"""How the evaluation starts that failed ended, read from a session log.
+
+A start that fails on time near the line usually has a loop to show: a move that loses
+the line and one that finds it again, begun over and over.  :func:`endings` reads each
+failed start's last :data:`ENDING_MS` of robot time from the frames: the moves begun
+there, by the sensor part of the state the firmware read (the SENSORS frames through
+the firmware's thresholds and hysteresis), and the laps made meanwhile.  ``djsm
+report`` puts them on its page; ``djsm report --endings`` tallies them over many logs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+
+from protocol import FirmwareConfig
+from sim import SensorHysteresis
+
+from host.logs.reader import LogData
+
+#: How much of a failed start's end :func:`endings` looks at, ms of robot time.
+ENDING_MS = 10_000
+#: Less progress than this over :data:`ENDING_MS` (laps) is no way made.
+NO_WAY_LAPS = 0.01
+_MOVE_NAMES = "-FBLR"  # index = Action
+
+
+@dataclasses.dataclass
+class Ending:
+    """The last :data:`ENDING_MS` of one evaluation start that failed."""
+
+    start: int  # 1..4
+    reason: str
+    laps: float
+    laps_at_end: float  # progress over the stretch, laps
+    #: (sensor part of the state, move): the times the move was begun in that state there.
+    begun: dict[tuple[str, str], int]
+
+    @property
+    def moves(self) -> set[str]:
+        return {move for _, move in self.begun}
+
+    def what(self) -> str:
+        """The stretch in words: its two most begun moves and what they add up to."""
+        top = sorted(self.begun.items(), key=lambda kv: -kv[1])[:2]
+        said = ", ".join(f"{move} in `{state}` {n}×" for (state, move), n in top)
+        if abs(self.laps_at_end) >= NO_WAY_LAPS:
+            return f"{said}: way made, too slowly"
+        if self.is_loop():
+            return f"{said}: back and forth on one spot"
+        return f"{said}: no way made"
+
+    def is_loop(self) -> bool:
+        """F and B all it drove, and no way made: the loop of a line lost and found."""
+        return self.moves == {"F", "B"} and abs(self.laps_at_end) < NO_WAY_LAPS
+
+
+def _sensor_part(mask: int) -> str:
+    """The 8 sensor bits of a seen-mask as the paper prints them (``10`` off, ``01`` on)."""
+    return "".join("01" if mask >> k & 1 else "10" for k in range(4))
+
+
+def endings(data: LogData) -> list[Ending]:
+    """How each evaluation start that failed ended: the moves it began in its last
+    :data:`ENDING_MS` of robot time, by the sensor part of the state the firmware read
+    (the thresholds of the log's meta record, else the defaults), and the way it made.
+
+    A start that fails on time and stays near the line has a loop to show: a move that
+    loses the line and one that finds it again, begun over and over."""
+    result = data.result
+    if result is None:
+        return []
+    starts = result["evaluation"]["starts"]
+    thresholds = data.meta.get("thresholds") or {}
+    config = FirmwareConfig()
+    on, off = thresholds.get("on", config.threshold_on), thresholds.get("off", config.threshold_off)
+    # The world's clock restarts at each start, and a start's first frames may come
+    # before its phase event: a run of ticks is cut where the clock goes back, and the
+    # evaluation's starts are the last runs.
+    runs: list[list[tuple[int, int, int]]] = []  # (robot_ms, mask, action)
+    reading = SensorHysteresis(on, off)
+    mask_at: dict[int, int] = {}
+    last_t: int | None = None
+    for r in data.records:
+        if r["rec"] != "frame" or "fields" not in r:
+            continue
+        fields = r["fields"]
+        if r["type"] in ("SENSORS", "TEACH"):
+            t_ms = fields["t_ms"]
+            if last_t is None or t_ms < last_t:
+                runs.append([])
+                reading.reset()  # each start is a robot booted afresh
+                mask_at = {}
+            last_t = t_ms
+            mask_at[t_ms] = reading.update(fields["adc"])
+        elif r["type"] == "DRIVE" and fields["t_ms"] in mask_at:
+            runs[-1].append((fields["t_ms"], mask_at.pop(fields["t_ms"]), fields["action"]))
+    ticks = dict(enumerate(runs[-len(starts):])) if len(runs) >= len(starts) else {}
+    laps: dict[int, list[tuple[int, float]]] = {}
+    for r in data.records:
+        if r["rec"] == "pose" and r.get("phase") == "evaluation":
+            laps.setdefault(r["start"], []).append((r["robot_ms"], r["laps"]))
+    out = []
+    for k, s in enumerate(starts):
+        if s["passed"] or not ticks.get(k):
+            continue
+        run = ticks[k]
+        since = run[-1][0] - ENDING_MS
+        begun: dict[tuple[str, str], int] = {}
+        last: tuple[int, int] | None = None
+        for t_ms, mask, action in run:
+            if t_ms < since:
+                continue
+            if (mask, action) != last:
+                key = (_sensor_part(mask), _MOVE_NAMES[action])
+                begun[key] = begun.get(key, 0) + 1
+                last = (mask, action)
+        way = [v for t_ms, v in laps.get(k, []) if t_ms >= since]
+        out.append(Ending(k + 1, s["reason"], s["laps"], way[-1] - way[0] if way else 0.0, begun))
+    return out
+
+
+def endings_markdown(found: list[Ending]) -> list[str]:
+    """The lines of the summary's table of :func:`endings` (none when no start failed)."""
+    if not found:
+        return []
+    lines = [f"How each start that failed ended: the moves begun in its last {ENDING_MS // 1000} s of robot "
+             "time, by the sensor part of the state (`11223344`), as the firmware reads it.", "",
+             f"| start | reason | laps | laps in the last {ENDING_MS // 1000} s | what it drove |", "|---|---|---|---|---|"]
+    lines += [f"| {e.start} | {e.reason} | {e.laps:.2f} | {e.laps_at_end:+.3f} | {e.what()} |" for e in found]
+    return [*lines, ""]
+
+
+def tally_markdown(found: Sequence[tuple[str, list[Ending]]], logs: int) -> list[str]:
+    """``djsm report --endings``: every failed start of ``found`` (a log's name and its
+    endings), then how many were back and forth on one spot and in which states F was."""
+    lines = [f"| log | start | reason | laps | laps in the last {ENDING_MS // 1000} s | what it drove |",
+             "|---|---|---|---|---|---|"]
+    loops = failed = with_loop = with_failed = 0
+    f_states: dict[str, int] = {}
+    for name, ends in found:
+        with_failed += bool(ends)
+        looped = False
+        for e in ends:
+            failed += 1
+            lines.append(f"| {name} | {e.start} | {e.reason} | {e.laps:.2f} | {e.laps_at_end:+.3f} | {e.what()} |")
+            if e.is_loop():
+                loops += 1
+                looped = True
+                state = max((k for k in e.begun if k[1] == "F"), key=lambda k: e.begun[k])[0]
+                f_states[state] = f_states.get(state, 0) + 1
+        with_loop += looped
+    lines += ["", f"{logs} logs, {with_failed} with a failed start; {failed} failed starts, {loops} of them back "
+              f"and forth on one spot (in {with_loop} logs)."]
+    if f_states:
+        lines.append("F begun most, in those: " + ", ".join(
+            f"`{s}` {n}" for s, n in sorted(f_states.items(), key=lambda kv: -kv[1])) + ".")
+    return lines
