@@ -12,6 +12,7 @@ from collections.abc import Callable, Mapping, Sequence
 from numbers import Integral
 
 from sim.errors import ConfigError, EvaluationError
+from sim.sensors import SensorHysteresis
 from sim.world import Observation
 
 MOVES: tuple[str, ...] = ("F", "B", "L", "R")
@@ -57,7 +58,7 @@ class EdgeFollower:
         self.lost = lost
         #: (threshold_on[4], threshold_off[4]): read the sensors as the firmware does.
         self.hysteresis = (tuple(hysteresis[0]), tuple(hysteresis[1])) if hysteresis is not None else None
-        self._seen = [False, False, False, False]
+        self._reading = SensorHysteresis(*self.hysteresis) if self.hysteresis is not None else None
         self._last_mask = 0
 
     @classmethod
@@ -70,20 +71,15 @@ class EdgeFollower:
 
     def reset(self) -> None:
         """Nothing seen, as the firmware boots."""
-        self._seen = [False, False, False, False]
+        if self._reading is not None:
+            self._reading.reset()
 
     def sees(self, adc: tuple[int, int, int, int]) -> tuple[bool, bool, bool, bool]:
         """Which of sensors 1..4 see the line, by the plain threshold or the hysteresis."""
-        if self.hysteresis is None:
+        if self._reading is None:
             return sees_line(adc, self.threshold)
-        on, off = self.hysteresis
-        seen = self._seen
-        for k in range(4):
-            if adc[k] > on[k]:
-                seen[k] = True
-            elif adc[k] < off[k]:
-                seen[k] = False
-        return seen[0], seen[1], seen[2], seen[3]
+        mask = self._reading.update(adc)
+        return bool(mask & 1), bool(mask & 2), bool(mask & 4), bool(mask & 8)
 
     @property
     def seen_mask(self) -> int:
