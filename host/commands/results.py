@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
 from host.commands.bench import machine
 from host.commands.common import add_engine_options, engine_from, require_at_least_one
 from host.doc_blocks import read_block, read_text
+from host.errors import UsageError
+from host.lab.experiment import DEFAULT_MAX_TRAIN_S
 from host.lab.pages import regenerate
 from host.lab.studies import Plan, ablation_variants
 from host.outputs import Out, OutputPath
@@ -30,6 +33,9 @@ def register(p: argparse.ArgumentParser) -> None:
                    help="comma-separated variants for the ablation table (default: each feature of the default "
                         f"preset alone from paper and dropped from it, {len(ablation_variants())} variants)")
     p.add_argument("--teacher-seeds", type=int, default=10, help="seeds per variant and track in teacher mode")
+    p.add_argument("--max-train-s", type=float, default=DEFAULT_MAX_TRAIN_S,
+                   help="cap on every trained run's simulated training time, s (default %(default)s; "
+                        "a smaller one makes a quick page, and the page says so)")
     add_engine_options(p, default_jobs=2)
     p.add_argument("--no-run", action="store_true", help="write the page from the stored runs only")
     p.add_argument("--readme", metavar="FILE", action=OutputPath, kind=Out.EXISTING,
@@ -37,9 +43,11 @@ def register(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    if not (math.isfinite(args.max_train_s) and args.max_train_s > 0):
+        raise UsageError(f"--max-train-s {args.max_train_s:g}: give the seconds of simulated training, above 0")
     plan = Plan(seeds=args.seeds, ablation_seeds=args.ablation_seeds, generalisation_seeds=args.generalisation_seeds,
                 baseline_seeds=args.baseline_seeds, teacher_seeds=args.teacher_seeds,
-                ablation=tuple(v for v in args.ablation.split(",") if v))
+                ablation=tuple(v for v in args.ablation.split(",") if v), max_train_s=args.max_train_s)
     require_at_least_one(**plan.seed_counts())
     if args.readme:
         # A README without the block fails now, not after the sweeps.

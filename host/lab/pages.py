@@ -178,7 +178,7 @@ def figure_good_rates(groups: dict[tuple[str, ...], list[dict[str, Any]]], path:
     plt.close(fig)
 
 
-def figure_training(groups: dict[tuple[str, ...], list[dict[str, Any]]], path: Path) -> None:
+def figure_training(groups: dict[tuple[str, ...], list[dict[str, Any]]], path: Path, cap_s: float) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -187,7 +187,8 @@ def figure_training(groups: dict[tuple[str, ...], list[dict[str, Any]]], path: P
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
     for key, runs in groups.items():
         label = " / ".join(key)
-        axes[0].hist([r["training"]["sim_seconds"] for r in runs], bins=30, range=(0, 300), histtype="step", label=label)
+        axes[0].hist([r["training"]["sim_seconds"] for r in runs], bins=30, range=(0, cap_s), histtype="step",
+                     label=label)
         axes[1].hist([r["training"]["laps"] for r in runs], bins=30, range=(0, 6), histtype="step", label=label)
     axes[0].set_xlabel("training, simulated s")
     axes[1].set_xlabel("training, laps")
@@ -385,7 +386,8 @@ def _page(plan: Plan, runs: dict[str, list[dict[str, Any]]], fig_dir: Path, base
     teacher, teacher_c = grouped("teacher", *head)
     figure_good_rates({**repro, **rec, **earlier, **reflex}, fig_dir / "good_rate.png", "good runs (DESIGN section 5)",
                       {**repro_c, **rec_c, **earlier_c, **reflex_c})
-    figure_training(group(runs["reproduction"] + runs["recommended"], "variant", "target"), fig_dir / "training.png")
+    figure_training(group(runs["reproduction"] + runs["recommended"], "variant", "target"), fig_dir / "training.png",
+                    plan.max_train_s)
     if abl:
         figure_good_rates(abl, fig_dir / "ablation.png", f"one idea at a time ({plan.tracks[0]}, "
                                                          f"{plan.ablation_seeds} seeds)", abl_c)
@@ -397,7 +399,8 @@ def _page(plan: Plan, runs: dict[str, list[dict[str, Any]]], fig_dir: Path, base
         f"{machine.get('cpu')}, Python {machine.get('python')}. {cost_line(runs, machine)}",
         "",
         "A run trains from the track's home pose until a whole lap passes without an unknown state, or two laps",
-        "of progress, or 300 s of simulated time, whichever comes first (the same budget for every variant;",
+        f"of progress, or {plan.max_train_s:g} s of simulated time, whichever comes first (the same budget for every "
+        "variant;",
         "laps count progress along the centreline made within three line widths of it).",
         "Then it is judged by DESIGN section 5, which judges the knowledge base: learning frozen, four starts",
         "on the line; each must make two laps of progress along the line within two times the built-in",

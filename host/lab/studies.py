@@ -17,7 +17,7 @@ from protocol.features import BY_NAME
 from sim import BUILTIN_TRACKS
 from sim.track_shapes import UNTUNED
 
-from host.lab.experiment import DEFAULT_VARIANT, RunSpec
+from host.lab.experiment import DEFAULT_MAX_TRAIN_S, DEFAULT_VARIANT, RunSpec
 from host.lab.pool import Jobs
 from host.lab.presets import canonical, needing, parse_variant
 from host.lab.store import RunStore
@@ -71,7 +71,8 @@ class Study:
     tracks: tuple[str, ...]
     seeds: int
     mode: str = "rl"
-    #: Training cut to this many simulated seconds (the untrained control); None: the default budget.
+    #: The training budget, simulated s (the untrained control's is ``CONTROL_TRAIN_S``);
+    #: None: the default budget.
     max_train_s: float | None = None
 
     def specs(self) -> list[RunSpec]:
@@ -143,6 +144,9 @@ class Plan:
     new_targets: tuple[str, ...] = NEW_TARGETS
     budgets: tuple[float, ...] = (15.0, 30.0, 60.0, 120.0, 300.0)
     teacher_variants: tuple[str, ...] = ("paper", "paper+exact", DEFAULT_VARIANT)
+    #: Every trained run's cap on simulated training time, s.  The page's is the
+    #: default; a smaller one makes a quick page (the tests' own), and says so.
+    max_train_s: float = DEFAULT_MAX_TRAIN_S
 
     def generalisation_seed_count(self) -> int:
         """The seeds of the generalisation check: ``generalisation_seeds``, else the ablation's."""
@@ -155,29 +159,38 @@ class Plan:
         return counts
 
     def options(self) -> str:
-        """The options of ``djsm results`` that give this plan's seeds."""
-        return " ".join(f"--{name} {count}" for name, count in self.seed_counts().items())
+        """The options of ``djsm results`` that give this plan's seeds (and its training
+        cap, when it is not the default)."""
+        seeds = " ".join(f"--{name} {count}" for name, count in self.seed_counts().items())
+        return seeds if self.max_train_s == DEFAULT_MAX_TRAIN_S else f"{seeds} --max-train-s {self.max_train_s:g}"
 
     @classmethod
     def from_options(cls, text: str) -> "Plan":
-        """The plan whose seed options (:meth:`options`) appear in ``text``, a page's command line."""
+        """The plan whose options (:meth:`options`) appear in ``text``, a page's command line."""
         found = dict(re.findall(r"--(" + "|".join(_SEED_OPTIONS) + r") (\d+)\b", text))
-        return cls(**{field: int(found[name]) for name, field in _SEED_OPTIONS.items() if name in found})
+        fields: dict[str, Any] = {field: int(found[name]) for name, field in _SEED_OPTIONS.items() if name in found}
+        cap = re.search(r"--max-train-s (\S+)", text)
+        if cap:
+            fields["max_train_s"] = float(cap.group(1))
+        return cls(**fields)
 
     def studies(self) -> dict[str, Study]:
         """Every study and, for those a good rate is read from, its untrained control."""
         first = self.tracks[:1]
+        # The default budget stays unnamed in the specs: the store's keys are as before.
+        cap = None if self.max_train_s == DEFAULT_MAX_TRAIN_S else self.max_train_s
         main = {
-            "reproduction": Study("reproduction", ("paper",), PAPER_TARGETS, self.tracks, self.seeds),
-            "recommended": Study("recommended", (self.recommended,), PAPER_TARGETS, self.tracks, self.seeds),
-            "earlier": Study("earlier", self.earlier, PAPER_TARGETS, self.tracks, self.seeds),
-            "reflex": Study("reflex", self.reflexes, PAPER_TARGETS, self.tracks, self.ablation_seeds),
+            "reproduction": Study("reproduction", ("paper",), PAPER_TARGETS, self.tracks, self.seeds, max_train_s=cap),
+            "recommended": Study("recommended", (self.recommended,), PAPER_TARGETS, self.tracks, self.seeds,
+                                 max_train_s=cap),
+            "earlier": Study("earlier", self.earlier, PAPER_TARGETS, self.tracks, self.seeds, max_train_s=cap),
+            "reflex": Study("reflex", self.reflexes, PAPER_TARGETS, self.tracks, self.ablation_seeds, max_train_s=cap),
             "ablation": Study("ablation", self.ablation or ablation_variants(self.recommended), PAPER_TARGETS,
-                              first, self.ablation_seeds),
+                              first, self.ablation_seeds, max_train_s=cap),
             "generalisation": Study("generalisation", (self.recommended,), self.new_targets + PAPER_TARGETS[:1],
-                                    self.new_tracks + first, self.generalisation_seed_count()),
+                                    self.new_tracks + first, self.generalisation_seed_count(), max_train_s=cap),
         }
         controls = {f"{name} control": study.control() for name, study in main.items()}
         teacher = Study("teacher", self.teacher_variants, PAPER_TARGETS[:1], self.tracks, self.teacher_seeds,
-                        mode="teacher")
+                        mode="teacher", max_train_s=cap)
         return {**main, **controls, "teacher": teacher, "teacher control": teacher.control()}

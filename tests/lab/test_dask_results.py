@@ -27,7 +27,7 @@ def test_results_on_a_local_cluster_stores_the_runs_of_jobs(tmp_path: Path) -> N
     # baseline): the engines, not the studies, are what this compares.
     plan = Plan(seeds=1, ablation_seeds=1, baseline_seeds=1, teacher_seeds=1, tracks=(RING,),
                 new_tracks=(), new_targets=("P3",), ablation=("paper",), earlier=(), budgets=(10.0,),
-                reflexes=(), teacher_variants=("paper+exact",))
+                reflexes=(), teacher_variants=("paper+exact",), max_train_s=20.0)
     stored: dict[str, tuple[list[Any], list[Any]]] = {}
     for name, engine in (("jobs", Processes(2)), ("dask", DaskEngine.open("local:2"))):
         with engine:

@@ -20,9 +20,10 @@ from paths import RING
 def test_regenerate_writes_the_page_from_runs_and_resumes(tmp_path: Path) -> None:
     # The ablation names variants other studies run too: the store makes each spec once,
     # so the page's every section is there for the price of the runs behind sections 1-2.
+    # A quick page: training capped at 20 s, where `paper` would sit on the ring for 300.
     plan = Plan(seeds=1, ablation_seeds=1, baseline_seeds=1, teacher_seeds=1, tracks=(RING,),
                 new_tracks=(), new_targets=("P3",), ablation=("paper", "default"), budgets=(10.0,),
-                reflexes=("reflex_v2",), teacher_variants=("paper+exact",))
+                reflexes=("reflex_v2",), teacher_variants=("paper+exact",), max_train_s=20.0)
     logged: list[str] = []
     readme = tmp_path / "README.md"
     readme.write_text("intro\n<!-- djsm:learning -->\n<!-- /djsm:learning -->\nrest\n")
@@ -39,6 +40,8 @@ def test_regenerate_writes_the_page_from_runs_and_resumes(tmp_path: Path) -> Non
     controls = [r for r in runs if r["training"]["max_train_s"] == 0.01]
     assert controls and all(r["result"] == "bad" for r in controls), "every untrained control is bad"
     assert "untrained control" in text and "paper+exact" in text
+    assert {r["training"]["max_train_s"] for r in runs} == {20.0, 0.01}
+    assert "or 20 s of simulated time" in text and "--teacher-seeds 1 --max-train-s 20`" in text
     block = read_block(readme.read_text(), "learning")
     paper_good = sum(r["result"] == "good" for r in runs if r["variant"] == "paper" and r["target"] == "P2"
                      and r["mode"] == "rl" and r["training"]["max_train_s"] != 0.01)
@@ -106,7 +109,22 @@ def test_the_generalisation_check_has_its_own_seed_count() -> None:
     assert plan.options() == ("--seeds 5 --ablation-seeds 3 --generalisation-seeds 7 --baseline-seeds 2 "
                               "--teacher-seeds 4")
     assert Plan.from_options(f"From `djsm results {plan.options()} --readme README.md`") == plan
+    quick = Plan(seeds=2, max_train_s=12.5)
+    again = Plan.from_options(quick.options())
+    assert quick.options().endswith(" --max-train-s 12.5") and again.options() == quick.options()
+    assert again.max_train_s == 12.5
+    assert {s.max_train_s for s in quick.studies()["recommended"].specs()} == {12.5}
+    assert {s.max_train_s for s in plan.studies()["recommended"].specs()} == {300.0}
     assert Plan(ablation_seeds=3).studies()["generalisation"].seeds == 3, "by default the ablation's count"
+
+
+def test_djsm_results_refuses_a_training_cap_not_above_zero_before_anything_is_written(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from host import cli
+
+    assert cli.main(["results", "--out", str(tmp_path), "--max-train-s", "-5"]) == 2
+    assert "--max-train-s -5: give the seconds of simulated training, above 0" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == [], "nothing is written"
 
 
 @pytest.mark.parametrize("option", ["--seeds", "--ablation-seeds", "--generalisation-seeds", "--baseline-seeds",
