@@ -55,6 +55,10 @@ class Ending:
         return self.moves == {"F", "B"} and abs(self.laps_at_end) < NO_WAY_LAPS
 
 
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
+
 def _sensor_part(mask: int) -> str:
     """The 8 sensor bits of a seen-mask as the paper prints them (``10`` off, ``01`` on)."""
     return "".join("01" if mask >> k & 1 else "10" for k in range(4))
@@ -150,8 +154,8 @@ def tally_markdown(found: Sequence[tuple[str, list[Ending]]], logs: int) -> list
                 state = max((k for k in e.begun if k[1] == "F"), key=lambda k: e.begun[k])[0]
                 f_states[state] = f_states.get(state, 0) + 1
         with_loop += looped
-    lines += ["", f"{logs} logs, {with_failed} with a failed start; {failed} failed starts, {loops} of them back "
-              f"and forth on one spot (in {with_loop} logs)."]
+    lines += ["", f"{_count(logs, 'log')}, {with_failed} with a failed start; {_count(failed, 'failed start')}, "
+              f"{loops} of them back and forth on one spot (in {_count(with_loop, 'log')})."]
     if f_states:
         lines.append("F begun most, in those: " + ", ".join(
             f"`{s}` {n}" for s, n in sorted(f_states.items(), key=lambda kv: -kv[1])) + ".")
