@@ -14,8 +14,8 @@ the sequence still depends only on the seed.
 from __future__ import annotations
 
 import functools
-from collections.abc import Sequence
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -199,8 +199,9 @@ class SensorHysteresis:
     Sensor k starts seeing the line when its reading is above ``threshold_on[k]`` and
     stops when it is below ``threshold_off[k]``; in between it keeps its state.  Bit
     k-1 of the mask is set when sensor k sees the line (``protocol.target``'s index).
-    It lives with the sensors because every reader of their counts on the host side
-    (the Q-learning baseline, the report of a log) must read them as the firmware does.
+    It lives with the sensors because every reader of their counts outside the firmware
+    (the teacher, the Q-learning baseline, the report of a log) must read them as the
+    firmware does.
     """
 
     __slots__ = ("_off", "_on", "_seen")

@@ -14,6 +14,7 @@ import dataclasses
 from collections.abc import Sequence
 
 from protocol import FirmwareConfig
+from protocol.words import sensor_vector
 from sim import SensorHysteresis
 
 from host.logs.reader import LogData
@@ -61,7 +62,19 @@ def _count(n: int, noun: str) -> str:
 
 def _sensor_part(mask: int) -> str:
     """The 8 sensor bits of a seen-mask as the paper prints them (``10`` off, ``01`` on)."""
-    return "".join("01" if mask >> k & 1 else "10" for k in range(4))
+    return f"{sensor_vector([bool(mask >> k & 1) for k in range(4)]):08b}"
+
+
+def _header(first: str = "") -> list[str]:
+    """The head of a table of endings, with a first column named ``first`` if given."""
+    names = [*([first] if first else []), "start", "reason", "laps", f"laps in the last {ENDING_MS // 1000} s",
+             "what it drove"]
+    return ["| " + " | ".join(names) + " |", "|" + "---|" * len(names)]
+
+
+def _row(e: Ending, first: str = "") -> str:
+    lead = f"| {first} " if first else ""
+    return f"{lead}| {e.start} | {e.reason} | {e.laps:.2f} | {e.laps_at_end:+.3f} | {e.what()} |"
 
 
 def endings(data: LogData) -> list[Ending]:
@@ -85,7 +98,10 @@ def endings(data: LogData) -> list[Ending]:
     reading = SensorHysteresis(on, off)
     mask_at: dict[int, int] = {}
     last_t: int | None = None
+    laps: dict[int, list[tuple[int, float]]] = {}
     for r in data.records:
+        if r["rec"] == "pose" and r.get("phase") == "evaluation":
+            laps.setdefault(r["start"], []).append((r["robot_ms"], r["laps"]))
         if r["rec"] != "frame" or "fields" not in r:
             continue
         fields = r["fields"]
@@ -100,10 +116,6 @@ def endings(data: LogData) -> list[Ending]:
         elif r["type"] == "DRIVE" and fields["t_ms"] in mask_at:
             runs[-1].append((fields["t_ms"], mask_at.pop(fields["t_ms"]), fields["action"]))
     ticks = dict(enumerate(runs[-len(starts):])) if len(runs) >= len(starts) else {}
-    laps: dict[int, list[tuple[int, float]]] = {}
-    for r in data.records:
-        if r["rec"] == "pose" and r.get("phase") == "evaluation":
-            laps.setdefault(r["start"], []).append((r["robot_ms"], r["laps"]))
     out = []
     for k, s in enumerate(starts):
         if s["passed"] or not ticks.get(k):
@@ -129,17 +141,14 @@ def endings_markdown(found: list[Ending]) -> list[str]:
     if not found:
         return []
     lines = [f"How each start that failed ended: the moves begun in its last {ENDING_MS // 1000} s of robot "
-             "time, by the sensor part of the state (`11223344`), as the firmware reads it.", "",
-             f"| start | reason | laps | laps in the last {ENDING_MS // 1000} s | what it drove |", "|---|---|---|---|---|"]
-    lines += [f"| {e.start} | {e.reason} | {e.laps:.2f} | {e.laps_at_end:+.3f} | {e.what()} |" for e in found]
-    return [*lines, ""]
+             "time, by the sensor part of the state (`11223344`), as the firmware reads it.", "", *_header()]
+    return [*lines, *(_row(e) for e in found), ""]
 
 
 def tally_markdown(found: Sequence[tuple[str, list[Ending]]], logs: int) -> list[str]:
     """``djsm report --endings``: every failed start of ``found`` (a log's name and its
     endings), then how many were back and forth on one spot and in which states F was."""
-    lines = [f"| log | start | reason | laps | laps in the last {ENDING_MS // 1000} s | what it drove |",
-             "|---|---|---|---|---|---|"]
+    lines = _header("log")
     loops = failed = with_loop = with_failed = 0
     f_states: dict[str, int] = {}
     for name, ends in found:
@@ -147,7 +156,7 @@ def tally_markdown(found: Sequence[tuple[str, list[Ending]]], logs: int) -> list
         looped = False
         for e in ends:
             failed += 1
-            lines.append(f"| {name} | {e.start} | {e.reason} | {e.laps:.2f} | {e.laps_at_end:+.3f} | {e.what()} |")
+            lines.append(_row(e, name))
             if e.is_loop():
                 loops += 1
                 looped = True
