@@ -61,6 +61,8 @@ RUN_REPEATS = 5
 #: Runs of the timed sweep (seeds 1..N): enough that one slow stretch of the machine
 #: does not decide the rate.
 SWEEP_RUNS = 16
+#: Worker processes of the timed sweep: one per core of the machine the goals are for.
+SWEEP_JOBS = 2
 #: Additions of the pure-Python reference loop (``reference_loop_ms``).
 REFERENCE_ADDS = 3_000_000
 
@@ -90,6 +92,12 @@ def _lockstep_ticks_per_s(link: Link, ticks: int, repeats: int, seed: int = 4) -
         session.close()
         link.drain()
     return _median_rate(rates), total_bytes
+
+
+def run_ticks(result: dict[str, Any]) -> int:
+    """Control ticks of a run: its training and each evaluation start, at CONTROL_HZ."""
+    seconds = result["training"]["sim_seconds"] + sum(s["sim_seconds"] for s in result["evaluation"]["starts"])
+    return round(seconds * CONTROL_HZ)
 
 
 def _percentile(values: list[float], q: float) -> float:
@@ -399,12 +407,19 @@ def run_bench(quick: bool = False, log: Callable[[str], None] = print, track: st
     else:
         log("AVR tick over a default run (C firmware in simavr) ...")
         results.update(avr_tick_figures(spec))
-    log("sweep with 2 jobs ...")
+    log(f"sweep with {SWEEP_JOBS} jobs ...")
     n = 2 if quick else SWEEP_RUNS
     specs = seed_specs(dataclasses.replace(spec), range(1, n + 1))
-    wall = _timed(lambda: map_runs(specs, 2))
+    runs: list[dict[str, Any]] = []
+    wall = _timed(lambda: runs.extend(map_runs(specs, SWEEP_JOBS)))
     results["sweep_runs"] = n
     results["sweep_runs_per_min"] = round(n / wall * 60, 1)
+    ticks = statistics.mean(run_ticks(r) for r in runs)
+    results["sweep_ticks_per_run"] = round(ticks)
+    # The rate the sweep would reach if the link and the host cost nothing: each job's
+    # core running the simulator's step and the firmware's tick alone, for those ticks.
+    results["sweep_ceiling_runs_per_min"] = round(SWEEP_JOBS * 60 * compute / ticks, 1)
+    results["sweep_share_of_ceiling"] = round(results["sweep_runs_per_min"] / results["sweep_ceiling_runs_per_min"], 3)
     results["reference_loop_ms"] = [start_ms, reference_loop_ms(1 if quick else 5)]
     return results
 
@@ -418,6 +433,17 @@ def _ceiling_rows(r: dict[str, Any]) -> list[tuple[str, Any]]:
         ("  lockstep over the pty as a share of it", f"{r['pty_share_of_ceiling'] * 100:.0f} %"),
         ("compute ceiling: ticks/s of simulator step + firmware tick alone", r["compute_ticks_per_s"]),
         ("  lockstep in process as a share of it", f"{r['inprocess_share_of_compute'] * 100:.0f} %"),
+    ]
+
+
+def _sweep_ceiling_rows(r: dict[str, Any]) -> list[tuple[str, Any]]:
+    """The sweep's compute ceiling and its share of it (absent from a bench JSON made before them)."""
+    if "sweep_ceiling_runs_per_min" not in r:
+        return []
+    return [
+        (f"  compute ceiling of those runs ({r['sweep_ticks_per_run']:,} ticks each), runs/min",
+         r["sweep_ceiling_runs_per_min"]),
+        ("  the sweep as a share of it", f"{r['sweep_share_of_ceiling'] * 100:.0f} %"),
     ]
 
 
@@ -444,7 +470,8 @@ def format_bench(r: dict[str, Any]) -> str:
         ("encode / decode DRIVE, us", f"{r['encode_drive_us']} / {r['decode_drive_us']}"),
         (f"one default djsm run, wall s (median of {RUN_REPEATS})", r["run_wall_s"]),
         *_command_rows(r),
-        (f"djsm sweep --jobs 2, runs/min ({r['sweep_runs']} runs)", r["sweep_runs_per_min"]),
+        (f"djsm sweep --jobs {SWEEP_JOBS}, runs/min ({r['sweep_runs']} runs)", r["sweep_runs_per_min"]),
+        *_sweep_ceiling_rows(r),
         ("bytes per control tick (both directions)", r["bytes_per_tick"]),
         *([(f"reference: {REFERENCE_ADDS:,} Python additions, ms (at start / at end)",
             " / ".join(str(v) for v in r["reference_loop_ms"]))] if "reference_loop_ms" in r else []),
@@ -485,7 +512,7 @@ TARGETS = (
     Target("lockstep ticks/s over a pty", "ticks_per_s_pty", 5000, True),
     Target("firmware tick p99", "firmware_tick_p99_us", 1000, False, " us"),
     Target("one default djsm run over the pty", "run_wall_s", 2.0, False, " s"),
-    Target("djsm sweep --jobs 2, runs/min", "sweep_runs_per_min", 100, True),
+    Target(f"djsm sweep --jobs {SWEEP_JOBS}, runs/min", "sweep_runs_per_min", 100, True),
     Target("link utilisation at 115200 baud, 100 Hz", "link_utilisation_115200", 0.35, False, " %", 100.0),
     Target("AVR worst control tick at 16 MHz (CPU)", "avr_tick_busy_max_us", 2000, False, " us"),
 )
@@ -518,4 +545,9 @@ def readme_speed(r: dict[str, Any]) -> str:
     lines += ["", f"Over the pty the lockstep loop runs {r['ticks_per_s_pty'] / CONTROL_HZ:.0f} times faster than the "
               f"robot's real {CONTROL_HZ} Hz. A session log attached slows the in-process loop by {slower * 100:.0f}% and takes "
               f"{r['log_bytes_per_tick']:.0f} bytes per control tick."]
+    if "sweep_ceiling_runs_per_min" in r:
+        lines[-1] += (f" A run of the timed sweep is {r['sweep_ticks_per_run']:,} control ticks; with the link and the "
+                      f"host costing nothing, {SWEEP_JOBS} cores running the simulator's step and the firmware's tick "
+                      f"alone would make {r['sweep_ceiling_runs_per_min']:.0f} such runs a minute, and the sweep makes "
+                      f"{r['sweep_share_of_ceiling'] * 100:.0f}% of that.")
     return "\n".join(lines)

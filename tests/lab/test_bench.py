@@ -12,15 +12,15 @@ import pytest
 
 from host import cli
 from host.commands.common import spec_from
-from host.lab.bench import TARGETS, format_bench, readme_speed, run_command
-from host.lab.experiment import RunSpec
+from host.lab.bench import TARGETS, format_bench, readme_speed, run_command, run_ticks
+from host.lab.experiment import RunSpec, run_experiment
 from paths import REPO, RING
 
 FIGURES = (
     "ticks_per_s_pty", "ticks_per_s_inprocess", "firmware_tick_p50_us", "firmware_tick_p99_us",
     "sim_step_us", "run_wall_s", "sweep_runs_per_min", "bytes_per_tick", "link_utilisation_115200",
     "pty_ceiling_ticks_per_s", "pty_share_of_ceiling", "compute_ticks_per_s", "inprocess_share_of_compute",
-    "run_command_wall_s",
+    "run_command_wall_s", "sweep_ticks_per_run", "sweep_ceiling_runs_per_min", "sweep_share_of_ceiling",
 )
 
 
@@ -38,6 +38,9 @@ def test_bench_json_has_every_figure(tmp_path: Path) -> None:
     # The loop does the round trip and more: it cannot beat the bare round trip or the bare compute.
     assert data["pty_share_of_ceiling"] < 1 and data["ticks_per_s_pty"] < data["pty_ceiling_ticks_per_s"]
     assert data["inprocess_share_of_compute"] < 1
+    # Nor can the sweep: its ceiling is the bare compute of the same ticks on its cores.
+    assert data["sweep_share_of_ceiling"] < 1 and data["sweep_runs_per_min"] < data["sweep_ceiling_runs_per_min"]
+    assert "the sweep as a share of it" in p.stdout
     sizes = [row["examples"] for row in data["closure_cost"]]
     assert sizes == sorted(sizes) and len(sizes) >= 3
     assert "lockstep ticks/s over a pty" in p.stdout
@@ -72,3 +75,13 @@ def test_the_command_figure_is_printed_under_the_run_and_has_no_goal() -> None:
     assert block.count("| one default djsm run over the pty |") == 1
     # A bench JSON made before the figure still renders, without the row.
     assert not any("djsm run --no-log --quiet" in line for line in before)
+
+
+def test_a_runs_ticks_are_its_training_and_its_starts_at_the_control_rate() -> None:
+    result = run_experiment(RunSpec(track=RING, max_train_s=2.0), where="inprocess")
+    ticks = run_ticks(result)
+    starts = result["evaluation"]["starts"]
+    assert len(starts) == 4
+    assert ticks == round((result["training"]["sim_seconds"] + sum(s["sim_seconds"] for s in starts)) * 100)
+    # One SENSORS frame a tick, and a few frames more (config, mode, kb) around them.
+    assert ticks <= result["link"]["frames_tx"] <= ticks + 40
