@@ -51,15 +51,33 @@ def djsm(*args: str) -> subprocess.CompletedProcess[str]:
                           stdin=subprocess.DEVNULL, cwd=REPO)
 
 
-@pytest.mark.slow
-def test_sweep_on_a_local_cluster_gives_the_runs_of_jobs(tmp_path: Path) -> None:
-    jobs, dask = tmp_path / "jobs.json", tmp_path / "dask.json"
-    p = djsm(*SWEEP, "--seeds", "4", "--jobs", "2", "--json", str(jobs))
+def as_stored(run: dict[str, Any]) -> dict[str, Any]:
+    """A run less its wall-clock part, as its JSON reads back (tuples become lists)."""
+    return json.loads(json.dumps(without_timing(run)))
+
+
+#: The seeds of the sweeps here: two rounds of runs on two workers.
+SEEDS = 4
+
+
+@pytest.fixture(scope="module")
+def jobs_sweep(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    """The JSON of ``djsm sweep --jobs 2`` over seeds 1..SEEDS: the runs each engine here is
+    held to, made once for the module (the sweep on a cluster and the one that loses a
+    worker both compare against them)."""
+    jobs = tmp_path_factory.mktemp("jobs") / "jobs.json"
+    p = djsm(*SWEEP, "--seeds", str(SEEDS), "--jobs", "2", "--json", str(jobs))
     assert p.returncode == 0, p.stderr
-    p = djsm(*SWEEP, "--seeds", "4", "--dask", "local:2", "--json", str(dask))
+    return json.loads(jobs.read_text())  # type: ignore[no-any-return]
+
+
+@pytest.mark.slow
+def test_sweep_on_a_local_cluster_gives_the_runs_of_jobs(tmp_path: Path, jobs_sweep: dict[str, Any]) -> None:
+    dask = tmp_path / "dask.json"
+    p = djsm(*SWEEP, "--seeds", str(SEEDS), "--dask", "local:2", "--json", str(dask))
     assert p.returncode == 0, p.stderr
     assert "on dask local:2" in p.stdout
-    a, b = json.loads(jobs.read_text()), json.loads(dask.read_text())
+    a, b = jobs_sweep, json.loads(dask.read_text())
     assert b["timing"]["engine"] == "dask local:2" and a["timing"]["engine"] == "processes:2"
     assert b["timing"]["jobs"] == 2
     assert [r["seed"] for r in b["runs"]] == [1, 2, 3, 4]
@@ -110,8 +128,10 @@ def cluster(tmp_path: Path) -> Iterator[Cluster]:
 
 
 @pytest.mark.slow
-def test_a_lost_worker_s_runs_are_run_again_with_the_same_results(cluster: Cluster) -> None:
-    specs = seed_specs(RunSpec(track=RING, max_train_s=10.0), range(1, 7))
+def test_a_lost_worker_s_runs_are_run_again_with_the_same_results(cluster: Cluster,
+                                                                jobs_sweep: dict[str, Any]) -> None:
+    # The runs of SWEEP, two rounds on two workers: when the first ends, both hold one.
+    specs = seed_specs(RunSpec(target="P2", track=RING, max_train_s=10.0), range(1, SEEDS + 1))
     lost: list[tuple[str, int]] = []
     with DaskEngine.open(cluster.address, timeout_s=60) as engine:
         assert isinstance(engine, DaskEngine)
@@ -133,10 +153,11 @@ def test_a_lost_worker_s_runs_are_run_again_with_the_same_results(cluster: Clust
         runs = map_runs(specs, engine, kill_one)
         assert len(engine.client.scheduler_info()["workers"]) == 1, "the killed worker stays gone"
     assert lost and lost[0][1] >= 1, "the killed worker held a run"
-    assert sorted(done) == [1, 2, 3, 4, 5, 6], "each run reported once"
-    expected = map_runs(specs, 2)
-    assert [r["seed"] for r in runs] == [1, 2, 3, 4, 5, 6]
-    assert [without_timing(r) for r in runs] == [without_timing(r) for r in expected]
+    seeds = list(range(1, SEEDS + 1))
+    assert sorted(done) == seeds, "each run reported once"
+    assert [r["seed"] for r in runs] == seeds
+    # The same runs as the sweep on --jobs 2 of the same specs.
+    assert [as_stored(r) for r in runs] == [as_stored(r) for r in jobs_sweep["runs"]]
 
 
 @pytest.mark.parametrize(("command", "address", "said"), [
@@ -199,7 +220,8 @@ def test_a_study_and_the_baseline_go_through_the_engine_they_are_given(tmp_path:
     store = RunStore(tmp_path / "runs.jsonl")
     runs = run_study(study, store, engine, lambda _: None)
     assert engine.items == study.specs() and [r["seed"] for r in runs] == [1, 2]
-    plan = Plan(baseline_seeds=1, tracks=(RING,), budgets=(5.0,))
+    # The shortest budget: what is checked is which tasks the engine is handed, not their results.
+    plan = Plan(baseline_seeds=1, tracks=(RING,), budgets=(1.0,))
     engine.items.clear()
     _baseline_section(plan, engine, lambda _: None, tmp_path)
     expected = [t for target in ("P2", "P1 OR P2 OR P3 OR P4")
