@@ -20,10 +20,13 @@ from paths import RING
 def test_regenerate_writes_the_page_from_runs_and_resumes(tmp_path: Path) -> None:
     # The ablation names variants other studies run too: the store makes each spec once,
     # so the page's every section is there for the price of the runs behind sections 1-2.
-    # A quick page: training capped at 20 s, where `paper` would sit on the ring for 300.
+    # A quick page: training capped at 10 s, where `paper` would sit on the ring for 300.
+    # The default still learns a good robot in it on every target, the teacher completes
+    # its lessons, and at the baseline's 5 s one of the two DJSM runs is good: the page
+    # has good and bad runs to show.
     plan = Plan(seeds=1, ablation_seeds=1, baseline_seeds=1, teacher_seeds=1, tracks=(RING,),
-                new_tracks=(), new_targets=("P3",), ablation=("paper", "default"), budgets=(10.0,),
-                reflexes=("reflex_v2",), teacher_variants=("paper+exact",), max_train_s=20.0)
+                new_tracks=(), new_targets=("P3",), ablation=("paper", "default"), budgets=(5.0,),
+                reflexes=("reflex_v2",), teacher_variants=("paper+exact",), max_train_s=10.0)
     logged: list[str] = []
     readme = tmp_path / "README.md"
     readme.write_text("intro\n<!-- djsm:learning -->\n<!-- /djsm:learning -->\nrest\n")
@@ -40,8 +43,8 @@ def test_regenerate_writes_the_page_from_runs_and_resumes(tmp_path: Path) -> Non
     controls = [r for r in runs if r["training"]["max_train_s"] == 0.01]
     assert controls and all(r["result"] == "bad" for r in controls), "every untrained control is bad"
     assert "untrained control" in text and "paper+exact" in text
-    assert {r["training"]["max_train_s"] for r in runs} == {20.0, 0.01}
-    assert "or 20 s of simulated time" in text and "--teacher-seeds 1 --max-train-s 20`" in text
+    assert {r["training"]["max_train_s"] for r in runs} == {10.0, 0.01}
+    assert "or 10 s of simulated time" in text and "--teacher-seeds 1 --max-train-s 10`" in text
     block = read_block(readme.read_text(), "learning")
     paper_good = sum(r["result"] == "good" for r in runs if r["variant"] == "paper" and r["target"] == "P2"
                      and r["mode"] == "rl" and r["training"]["max_train_s"] != 0.01)
@@ -63,7 +66,8 @@ def test_the_baseline_cache_tells_djsm_variants_apart(tmp_path: Path) -> None:
 
     logged: list[str] = []
     for variant in ("paper", "forward", "paper"):
-        plan = Plan(baseline_seeds=1, tracks=(RING,), budgets=(5.0,), recommended=variant)
+        # The shortest budget: the cache's keys, not what the runs learn, are under test.
+        plan = Plan(baseline_seeds=1, tracks=(RING,), budgets=(1.0,), recommended=variant)
         logged.clear()
         text = _baseline_section(plan, 1, logged.append, tmp_path)
         assert f"DJSM variant {canonical(variant)}" in text
