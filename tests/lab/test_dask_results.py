@@ -24,10 +24,12 @@ from test_dask import resource_tracker, without_timing  # noqa: F401 - the fixtu
 @pytest.mark.slow
 def test_results_on_a_local_cluster_stores_the_runs_of_jobs(tmp_path: Path) -> None:
     # The smallest plan with every kind of run (trained, untrained control, teacher,
-    # baseline): the engines, not the studies, are what this compares.
+    # baseline): the engines, not the studies, are what this compares.  In 10 s of
+    # training the default still learns a good robot on every target, and at the
+    # baseline's 5 s one DJSM run is good: runs that learned something are compared.
     plan = Plan(seeds=1, ablation_seeds=1, baseline_seeds=1, teacher_seeds=1, tracks=(RING,),
-                new_tracks=(), new_targets=("P3",), ablation=("paper",), earlier=(), budgets=(10.0,),
-                reflexes=(), teacher_variants=("paper+exact",), max_train_s=20.0)
+                new_tracks=(), new_targets=("P3",), ablation=("paper",), earlier=(), budgets=(5.0,),
+                reflexes=(), teacher_variants=("paper+exact",), max_train_s=10.0)
     stored: dict[str, tuple[list[Any], list[Any]]] = {}
     for name, engine in (("jobs", Processes(2)), ("dask", DaskEngine.open("local:2"))):
         with engine:
