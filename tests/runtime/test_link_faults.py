@@ -32,7 +32,9 @@ from sim import LineWorld, load_track
 from test_vport import FirmwareOn, VirtualLine
 from paths import RING
 
-SPEC = RunSpec(seed=5, track=RING, variant="paper", max_train_s=15)
+#: 8 s of training: two HOMEs and 5 (+) / 9 (-) examples on a clean line, and at a bit
+#: error rate of 1e-4 still some 9-16 faults made in each direction, each one absorbed.
+SPEC = RunSpec(seed=5, track=RING, variant="paper", max_train_s=8)
 
 
 def connect(device: str) -> tuple[Any, Link]:
