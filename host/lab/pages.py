@@ -20,7 +20,7 @@ from host.lab.presets import canonical
 from host.lab.pool import Jobs
 from host.lab.store import RunStore
 from host.outputs import write_text_whole
-from host.lab.studies import CONTROL_TRAIN_S, PAPER_TARGETS, Log, Plan, run_study
+from host.lab.studies import CONTROL_TRAIN_S, PAPER_TARGETS, Log, Plan, run_studies
 from host.ui.tables import format_run_kb, summary_line
 
 # --- summaries ---------------------------------------------------------------------
@@ -294,7 +294,7 @@ def regenerate(out: Path, plan: Plan, jobs: Jobs, log: Log, machine: dict[str, A
                              "--no-run to make them, or give the seed counts the stored runs were made with")
     out.mkdir(parents=True, exist_ok=True)
     fig_dir.mkdir(exist_ok=True)
-    runs = {name: run_study(study, store, jobs, log, run) for name, study in studies.items()}
+    runs = dict(zip(studies, run_studies(list(studies.values()), store, jobs, log, run)))
     if run:
         store.compact()  # what a changed judgement left behind goes; `--no-run` writes no run
     baseline_text = _baseline_section(plan, jobs, log, fig_dir, run)
@@ -324,7 +324,6 @@ def _baseline_current(row: dict[str, Any]) -> bool:
 def _baseline_section(plan: Plan, jobs: Jobs, log: Log, fig_dir: Path, run: bool = True) -> str:
     from host.lab import baseline
 
-    rows = []
     parts = []
     cache = fig_dir / "baseline.jsonl"
     done = {}
@@ -337,20 +336,25 @@ def _baseline_section(plan: Plan, jobs: Jobs, log: Log, fig_dir: Path, run: bool
             row = json.loads(line)
             done[_baseline_key(row["method"], row["target"], row["track"], row["seed"], row["budget_s"],
                                row.get("variant", ""))] = row
-    for target in PAPER_TARGETS:
-        tasks = baseline.make_tasks(target, plan.tracks[0], range(1, plan.baseline_seeds + 1), plan.budgets,
-                                    plan.recommended)
-        keys = {t: _baseline_key(t.method, t.target, t.track, t.seed, t.budget_s, t.variant) for t in tasks}
-        todo = [t for t in tasks if keys[t] not in done]
-        if todo and not run:
-            log(f"baseline {target}: {len(todo)} runs missing")
-            tasks = [t for t in tasks if t not in todo]
-        elif todo:
-            log(f"baseline {target}: {len(todo)} runs to do")
-            for task, row in zip(todo, baseline.map_tasks(todo, jobs)):
-                done[keys[task]] = row
-                with cache.open("a") as f:
-                    f.write(json.dumps(row) + "\n")
+    wanted = {target: baseline.make_tasks(target, plan.tracks[0], range(1, plan.baseline_seeds + 1), plan.budgets,
+                                          plan.recommended) for target in PAPER_TARGETS}
+    keys = {t: _baseline_key(t.method, t.target, t.track, t.seed, t.budget_s, t.variant)
+            for tasks in wanted.values() for t in tasks}
+    todo = []
+    for target, tasks in wanted.items():
+        missing = [t for t in tasks if keys[t] not in done]
+        if missing and not run:
+            log(f"baseline {target}: {len(missing)} runs missing")
+            wanted[target] = [t for t in tasks if t not in missing]
+        elif missing:
+            log(f"baseline {target}: {len(missing)} runs to do")
+            todo += missing
+    # Both targets' runs in one map: each target's few alone would leave cores idle.
+    for task, row in zip(todo, baseline.map_tasks(todo, jobs) if todo else []):
+        done[keys[task]] = row
+        with cache.open("a") as f:
+            f.write(json.dumps(row) + "\n")
+    for target, tasks in wanted.items():
         rows = [done[keys[t]] for t in tasks]
         title = f"target {target}, track {plan.tracks[0]}, DJSM variant {canonical(plan.recommended)}"
         parts.append("```\n" + baseline.format_table(baseline.budget_summary(rows), title) + "\n```")

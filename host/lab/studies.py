@@ -2,7 +2,7 @@
 
 A :class:`Study` is one table of the page (variants over targets, tracks and seeds);
 :class:`Plan` is the whole page, built from the command's options, every good rate's
-study paired with its untrained control.  :func:`run_study` makes what the
+study paired with its untrained control.  :func:`run_studies` makes what the
 :class:`~host.lab.store.RunStore` does not hold yet.
 """
 
@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from protocol.features import BY_NAME
@@ -89,33 +89,43 @@ class Study:
 
 
 def _identity(variant: str, target: str, seed: int, mode: str, track_name: str,
-              untrained: bool) -> tuple[str, str, int, str, str, bool]:
-    return (canonical(variant), target, seed, mode, track_name, untrained)
+              max_train_s: float) -> tuple[str, str, int, str, str, float]:
+    """What tells a run of the studies from another: a spec names its track by file or
+    name, a result by the track's own name."""
+    return (canonical(variant), target, seed, mode, track_name, float(max_train_s))
 
 
 def run_study(study: Study, store: RunStore, jobs: Jobs, log: Log, run: bool = True) -> list[dict[str, Any]]:
     """The runs of ``study``, making those the store does not hold yet (unless ``run`` is off)."""
-    specs = study.specs()
-    todo = store.missing(specs)
-    if todo and not run:
-        log(f"{study.name}: {len(todo)} of {len(specs)} runs missing; the page shows the others")
-    elif todo:
-        log(f"{study.name}: {len(todo)} of {len(specs)} runs to do")
-        names = {tr: RunSpec(track=tr).load_track().name for tr in study.tracks}
-        by_identity = {_identity(s.variant, s.target, s.seed, s.mode, names[s.track],
-                                 s.max_train_s == CONTROL_TRAIN_S): s for s in todo}
+    return run_studies([study], store, jobs, log, run)[0]
+
+
+def run_studies(studies: Sequence[Study], store: RunStore, jobs: Jobs, log: Log,
+                run: bool = True) -> list[list[dict[str, Any]]]:
+    """The runs of each study, making those the store does not hold yet (unless ``run`` is
+    off) in one map over ``jobs``: a study of a few runs alone would leave cores idle."""
+    wanted = [study.specs() for study in studies]
+    todo: dict[RunSpec, None] = {}  # a spec two studies share is run once
+    for study, specs in zip(studies, wanted):
+        missing = store.missing(specs)
+        if missing:
+            log(f"{study.name}: {len(missing)} of {len(specs)} runs " + ("to do" if run else "missing; the page shows the others"))
+        todo.update(dict.fromkeys(missing))
+    if todo and run:
+        names = {tr: RunSpec(track=tr).load_track().name for tr in {s.track for s in todo}}
+        by_identity = {_identity(s.variant, s.target, s.seed, s.mode, names[s.track], s.max_train_s): s for s in todo}
         done = [0]
 
         def save(result: dict[str, Any]) -> None:
             key = _identity(result["variant"], result["target"], result["seed"], result["mode"], result["track"],
-                            result["training"]["max_train_s"] == CONTROL_TRAIN_S)
+                            result["training"]["max_train_s"])
             store.add(by_identity[key], result)
             done[0] += 1
             if done[0] % 25 == 0 or done[0] == len(todo):
-                log(f"  {study.name}: {done[0]}/{len(todo)}")
+                log(f"  {done[0]}/{len(todo)} runs done")
 
-        map_runs(todo, jobs, save)
-    return store.get(specs)
+        map_runs(list(todo), jobs, save)
+    return [store.get(specs) for specs in wanted]
 
 
 #: The seed options of ``djsm results``, in the order they print, and the Plan field of each.

@@ -23,7 +23,7 @@ from host.lab.experiment import RunSpec
 from host.lab.pages import _baseline_section
 from host.lab.pool import OnDone, Processes, Result
 from host.lab.store import RunStore
-from host.lab.studies import CONTROL_TRAIN_S, Plan, Study, run_study
+from host.lab.studies import CONTROL_TRAIN_S, Plan, Study, run_studies, run_study
 from host.lab.sweep import map_runs, seed_specs
 from paths import REPO, RING
 
@@ -207,10 +207,12 @@ class Recording(Processes):
     def __init__(self) -> None:
         super().__init__(1)
         self.items: list[Any] = []
+        self.maps = 0
 
     def map(self, fn: Callable[[T], Result], items: Sequence[T], order: Sequence[int],
             on_done: OnDone | None) -> list[Result]:
         self.items += items
+        self.maps += 1
         return super().map(fn, items, order, on_done)
 
 
@@ -223,10 +225,27 @@ def test_a_study_and_the_baseline_go_through_the_engine_they_are_given(tmp_path:
     # The shortest budget: what is checked is which tasks the engine is handed, not their results.
     plan = Plan(baseline_seeds=1, tracks=(RING,), budgets=(1.0,))
     engine.items.clear()
+    engine.maps = 0
     _baseline_section(plan, engine, lambda _: None, tmp_path)
     expected = [t for target in ("P2", "P1 OR P2 OR P3 OR P4")
                 for t in make_tasks(target, RING, [1], plan.budgets, plan.recommended)]
     assert engine.items == expected
+    assert engine.maps == 1, "both targets' baseline runs in one map, so that no core waits for a target's last run"
+
+
+def test_the_studies_missing_runs_go_to_the_engine_in_one_map_each_once(tmp_path: Path) -> None:
+    engine = Recording()
+    # Seeds 1 and 2 in both studies, as the ablation shares runs with the other tables.
+    a = Study("a", ("paper",), ("P2",), (RING,), 2, max_train_s=CONTROL_TRAIN_S)
+    b = Study("b", ("paper",), ("P2",), (RING,), 3, max_train_s=CONTROL_TRAIN_S)
+    store = RunStore(tmp_path / "runs.jsonl")
+    runs_a, runs_b = run_studies([a, b], store, engine, lambda _: None)
+    assert engine.maps == 1 and engine.items == b.specs()
+    assert [r["seed"] for r in runs_a] == [1, 2] and [r["seed"] for r in runs_b] == [1, 2, 3]
+    # What the store holds is not run again.
+    engine.items.clear()
+    assert run_studies([b, a], store, engine, lambda _: None) == [runs_b, runs_a]
+    assert engine.items == [] and engine.maps == 1
 
 
 def test_a_plain_djsm_does_not_import_dask() -> None:
