@@ -109,7 +109,8 @@ def run_studies(studies: Sequence[Study], store: RunStore, jobs: Jobs, log: Log,
     for study, specs in zip(studies, wanted):
         missing = store.missing(specs)
         if missing:
-            log(f"{study.name}: {len(missing)} of {len(specs)} runs " + ("to do" if run else "missing; the page shows the others"))
+            said = "to do" if run else "missing; the page shows the others"
+            log(f"{study.name}: {len(missing)} of {len(specs)} runs {said}")
         todo.update(dict.fromkeys(missing))
     if todo and run:
         names = {tr: RunSpec(track=tr).load_track().name for tr in {s.track for s in todo}}
