@@ -16,6 +16,7 @@ from collections.abc import Sequence
 from protocol import FirmwareConfig
 from protocol.words import sensor_vector
 from sim import SensorHysteresis
+from sim.evaluation import REASON_OFF_LINE, REASON_TIME
 
 from host.logs.reader import LogData
 
@@ -42,9 +43,14 @@ class Ending:
         return {move for _, move in self.begun}
 
     def what(self) -> str:
-        """The stretch in words: its two most begun moves and what they add up to."""
+        """The stretch in words: its two most begun moves and what they add up to (a
+        start out of time: the way made, or none, or the loop)."""
         top = sorted(self.begun.items(), key=lambda kv: -kv[1])[:2]
         said = ", ".join(f"{move} in `{state}` {n}×" for (state, move), n in top)
+        if self.reason == REASON_OFF_LINE:
+            return f"{said}: left the line"
+        if self.reason != REASON_TIME:
+            return said  # it made its laps: the reason says what failed, not the way
         if abs(self.laps_at_end) >= NO_WAY_LAPS:
             return f"{said}: way made, too slowly"
         if self.is_loop():

@@ -16,7 +16,7 @@ from host.lab.sweep import map_runs, seed_specs, summary_figure
 from host.logs.reader import read_log
 from host.logs.writer import SessionLog
 from firmware_model.sensing import LineSensors
-from host.ui.endings import ENDING_MS, endings
+from host.ui.endings import ENDING_MS, Ending, endings
 from host.ui.report import make_report, series
 from protocol import FirmwareConfig
 from protocol.words import seen_mask
@@ -101,6 +101,23 @@ def test_each_failed_start_s_ending_is_the_moves_the_firmware_drove_there(run: L
     assert "How each start that failed ended" in page
     assert all(f"| {e.start} | {e.reason} |" in page for e in found)
     assert any(e.moves == {"F", "B"} and "back and forth on one spot" in e.what() for e in found)
+
+
+def test_an_ending_says_the_way_only_of_a_start_out_of_time() -> None:
+    begun = {("01011010", "L"): 20, ("10011010", "F"): 12}
+    said = "L in `01011010` 20×, F in `10011010` 12×"
+
+    def ending(reason: str, laps_at_end: float, moves: dict[tuple[str, str], int] = begun) -> Ending:
+        return Ending(start=1, reason=reason, laps=1.6, laps_at_end=laps_at_end, begun=moves)
+
+    assert ending("time_limit", 0.6).what() == f"{said}: way made, too slowly"
+    # Away from the line for over 2 s, making way or not: not a matter of speed.
+    assert ending("off_line", 0.6).what() == f"{said}: left the line"
+    # Its laps made, by too few rules: the reason column says it, the moves stay.
+    assert ending("rule_share", 0.6).what() == said
+    assert ending("time_limit", 0.0).what() == f"{said}: no way made"
+    shuttle = ending("time_limit", 0.0, {("10101001", "F"): 35, ("10101010", "B"): 35})
+    assert shuttle.is_loop() and shuttle.what().endswith(": back and forth on one spot")
 
 
 def test_report_endings_tallies_the_failed_starts_of_several_logs(run: LoggedRun, tmp_path: Path,
