@@ -10,6 +10,9 @@ STAMP  := $(VENV)/.installed
 
 .PHONY: run test bench clean firmware
 
+# The install byte-compiles every file (no --no-compile): with PYTHONDONTWRITEBYTECODE set,
+# as on this project's machines, a module compiled at first import is never written back,
+# and the suite's hundreds of process starts would compile their imports each time.
 $(STAMP): pyproject.toml
 	@echo "make: creating the virtual environment $(VENV) (first use, or pyproject.toml changed)"
 	$(PYTHON) -m venv $(VENV)
