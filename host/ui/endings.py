@@ -13,7 +13,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 
-from protocol import FirmwareConfig
+from protocol import Action, FirmwareConfig
 from protocol.words import sensor_vector
 from sim import SensorHysteresis
 from sim.evaluation import REASON_OFF_LINE, REASON_TIME
@@ -24,7 +24,6 @@ from host.logs.reader import LogData
 ENDING_MS = 10_000
 #: Less progress than this over :data:`ENDING_MS` (laps) is no way made.
 NO_WAY_LAPS = 0.01
-_MOVE_NAMES = "-FBLR"  # index = Action
 
 
 @dataclasses.dataclass
@@ -134,7 +133,7 @@ def endings(data: LogData) -> list[Ending]:
             if t_ms < since:
                 continue
             if (mask, action) != last:
-                key = (_sensor_part(mask), _MOVE_NAMES[action])
+                key = (_sensor_part(mask), Action(action).name)
                 begun[key] = begun.get(key, 0) + 1
                 last = (mask, action)
         way = [v for t_ms, v in laps.get(k, []) if t_ms >= since]
