@@ -14,15 +14,20 @@ from __future__ import annotations
 import math
 
 import pymunk
+from pymunk._chipmunk_cffi import lib as _cp
 
 from sim.config import WorldConfig
 from sim.errors import PoseError
 
-# The setters of the control body's velocities, called as themselves: assigning the
-# attribute goes through pymunk's typing mixin's ``__setattr__`` first, two Python calls
-# more on each of the four assignments of every control step.
-_SET_VELOCITY = pymunk.Body.velocity.fset
-_SET_ANGULAR_VELOCITY = pymunk.Body.angular_velocity.fset
+# Every substep reads and writes the bodies through Chipmunk's own functions, on the
+# handles pymunk keeps (``Body._body``, ``Space._space``), with the same library handle
+# pymunk calls them through.  Each public property is a Python call (through a typing
+# mixin's ``__setattr__`` for the setters, a Vec2d built for the vectors) around that
+# same C call, and ``Space.step`` checks the bodies added since the last step and adds
+# what its callbacks deferred, neither of which this space ever has: together a tenth of
+# a sweep's run.  The arithmetic and the order of the calls are those of the properties,
+# so a run is bit for bit what it was (the stored runs' test says so).  These names are
+# pymunk's since 6.x; pyproject caps pymunk below the next major version for them.
 
 # pymunk's defaults assume pixel units; in metres a 0.1 slop would allow 10 cm overlap.
 _COLLISION_SLOP_M = 0.0005
@@ -100,6 +105,9 @@ class RobotPhysics:
         self._space = space
         self._chassis = chassis
         self._control = control
+        self._cp_space = space._space
+        self._cp_chassis = chassis._body
+        self._cp_control = control._body
 
     def _add_walls(self, space: pymunk.Space) -> None:
         xmin, ymin, xmax, ymax = self._field
@@ -119,15 +127,14 @@ class RobotPhysics:
 
     def drive(self, left_mps: float, right_mps: float) -> None:
         """Ask for these tyre speeds during the next substep (grip permitting)."""
-        chassis = self._chassis
         v = 0.5 * (left_mps + right_mps)
-        heading = chassis.angle
-        control = self._control
-        _SET_VELOCITY(control, (v * math.cos(heading), v * math.sin(heading)))
-        _SET_ANGULAR_VELOCITY(control, (right_mps - left_mps) / self._config.wheel_base_m)
+        heading = _cp.cpBodyGetAngle(self._cp_chassis)
+        control = self._cp_control
+        _cp.cpBodySetVelocity(control, (v * math.cos(heading), v * math.sin(heading)))
+        _cp.cpBodySetAngularVelocity(control, (right_mps - left_mps) / self._config.wheel_base_m)
 
     def step(self, substep_s: float) -> None:
-        self._space.step(substep_s)
+        _cp.cpSpaceStep(self._cp_space, substep_s)
 
     @property
     def pose(self) -> tuple[float, float, float]:
@@ -139,14 +146,16 @@ class RobotPhysics:
         """(x, y, heading, left, right): the axle centre's pose and the ground
         speeds of the left and right wheel contact points along the heading.
 
-        One call per step reads each of pymunk's getters once (each is a call into its C
-        library); the arithmetic is that of the pose and the wheel speeds, in the same order.
+        One call per step reads each of the chassis' values once, straight from Chipmunk;
+        the arithmetic is that of the pose and the wheel speeds, in the same order.
         """
-        chassis = self._chassis
-        x, y = chassis.position
-        angle = chassis.angle
+        chassis = self._cp_chassis
+        position = _cp.cpBodyGetPosition(chassis)
+        x, y = position.x, position.y
+        angle = _cp.cpBodyGetAngle(chassis)
         theta = (angle + math.pi) % (2.0 * math.pi) - math.pi
-        vx, vy = chassis.velocity_at_local_point((0.0, 0.0))
+        velocity = _cp.cpBodyGetVelocityAtLocalPoint(chassis, (0.0, 0.0))
+        vx, vy = velocity.x, velocity.y
         forward = vx * math.cos(angle) + vy * math.sin(angle)
-        turn = chassis.angular_velocity * self._half_base
+        turn = _cp.cpBodyGetAngularVelocity(chassis) * self._half_base
         return x, y, theta, forward - turn, forward + turn

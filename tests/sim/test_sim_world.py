@@ -252,3 +252,29 @@ def test_bad_config_is_refused(change: dict[str, object]) -> None:
         dataclasses.replace(WorldConfig(), **change)  # type: ignore[arg-type]
     assert next(iter(change)) in str(caught.value)
     assert isinstance(caught.value, SimError)
+
+
+def test_the_physics_reads_and_drives_the_bodies_pymunk_shows() -> None:
+    # RobotPhysics calls Chipmunk on pymunk's handles; what it reads and writes must be
+    # what pymunk's public properties show of the same bodies, into a wall and back.
+    from sim.physics import RobotPhysics
+
+    physics = RobotPhysics(load_track("oval").field, CONFIG, (1.7, 0.75, 0.3))
+    chassis, control = physics._chassis, physics._control  # noqa: SLF001
+    rng = np.random.default_rng(7)
+    for step in range(400):
+        left, right = (0.3, 0.3) if step < 150 else tuple(rng.uniform(-0.3, 0.3, 2))
+        physics.drive(left, right)
+        heading = chassis.angle
+        v = 0.5 * (left + right)
+        assert tuple(control.velocity) == (v * math.cos(heading), v * math.sin(heading))
+        assert control.angular_velocity == (right - left) / CONFIG.wheel_base_m
+        physics.step(CONFIG.substep_s)
+        x, y, theta, ground_left, ground_right = physics.state()
+        vx, vy = chassis.velocity_at_local_point((0.0, 0.0))
+        forward = vx * math.cos(chassis.angle) + vy * math.sin(chassis.angle)
+        turn = chassis.angular_velocity * CONFIG.wheel_base_m / 2
+        assert (x, y) == tuple(chassis.position)
+        assert theta == (chassis.angle + math.pi) % (2 * math.pi) - math.pi
+        assert (ground_left, ground_right) == (forward - turn, forward + turn)
+    assert chassis.position.x > 1.9, "its front reached the wall at x = 2"
