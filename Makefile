@@ -27,9 +27,22 @@ run: $(STAMP)
 	@echo "make: djsm run: train by reinforcement, evaluate, print the knowledge base"
 	$(VENV)/bin/djsm run
 
-test: $(STAMP)
+# The install runs pip on one core; the AVR build (8 s of CPU) takes the other meanwhile,
+# rather than a test worker's core later.  Without its toolchain it is left to the
+# suite, which skips the AVR tests with one line; a build that fails is the AVR tests'
+# failure there, with the compiler's output.
+test:
+	@$(MAKE) -j2 --no-print-directory $(STAMP) test-firmware
 	@echo "make: running the test suite, one worker per core (a few minutes)"
 	$(PY) -m pytest -q -n auto --dist loadfile
+
+.PHONY: test-firmware
+test-firmware:
+	@if command -v avr-gcc >/dev/null && pkg-config --exists simavr 2>/dev/null; then \
+	    echo "make: building the AVR firmware beside the install (log: $(AVR_OUT)/build.log)"; \
+	    mkdir -p $(AVR_OUT); \
+	    flock build/.make-firmware.lock $(MAKE) -s --no-print-directory firmware >$(AVR_OUT)/build.log 2>&1 || true; \
+	fi
 
 bench: $(STAMP)
 	@echo "make: djsm bench: measuring the speed figures, then rewriting docs/bench.json and the README block"
