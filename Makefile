@@ -36,12 +36,17 @@ test:
 	@echo "make: running the test suite, one worker per core (a few minutes)"
 	$(PY) -m pytest -q -n auto --dist loadfile
 
+# Named through a variable: a recipe line that names $(MAKE) itself is run even by
+# `make -n`, and a dry run must write nothing.  The build takes the lock the suite's
+# own build takes (host/runtime/avr.py), so the suite finds it made.
+FIRMWARE_BUILD = env MAKEFLAGS= $(MAKE) -s --no-print-directory firmware
+
 .PHONY: test-firmware
 test-firmware:
 	@if command -v avr-gcc >/dev/null && pkg-config --exists simavr 2>/dev/null; then \
 	    echo "make: building the AVR firmware beside the install (log: $(AVR_OUT)/build.log)"; \
 	    mkdir -p $(AVR_OUT); \
-	    flock build/.make-firmware.lock $(MAKE) -s --no-print-directory firmware >$(AVR_OUT)/build.log 2>&1 || true; \
+	    flock build/.make-firmware.lock $(FIRMWARE_BUILD) >$(AVR_OUT)/build.log 2>&1 || true; \
 	fi
 
 bench: $(STAMP)
