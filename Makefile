@@ -44,7 +44,7 @@ FIRMWARE_BUILD = env MAKEFLAGS= $(MAKE) -s --no-print-directory firmware
 .PHONY: test-firmware
 test-firmware:
 	@if command -v avr-gcc >/dev/null && pkg-config --exists simavr 2>/dev/null; then \
-	    echo "make: building the AVR firmware beside the install (log: $(AVR_OUT)/build.log)"; \
+	    echo "make: building the AVR firmware for its tests (log: $(AVR_OUT)/build.log)"; \
 	    mkdir -p $(AVR_OUT); \
 	    flock build/.make-firmware.lock $(FIRMWARE_BUILD) >$(AVR_OUT)/build.log 2>&1 || true; \
 	fi
