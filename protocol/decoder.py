@@ -78,22 +78,25 @@ class FrameDecoder:
         delimiter at ``end``): decoded straight from the chunk, with the checks and
         counters of :meth:`_finish`.  In lockstep every frame arrives so; the buffer
         holds a frame only while its bytes are split across reads."""
-        blocks = []
+        # The body is the chunk without its first code byte, each later code byte read
+        # as the zero it stands for: one copy, then a write per block.
+        body = bytearray(data[start + 1 : end])
         i = start
-        while i < end:
+        while True:
             code = data[i]  # never 0: the chunk is cut at the zeros
-            stop = i + code
-            if stop > end:
-                self._drop("bad_cobs", end - start)
-                return None
             if code == 0xFF:
                 # A block of 254 non-zero bytes, with no zero after it: the general path.
                 self._append(data, start, end)
                 return self._finish()
-            blocks.append(data[i + 1 : stop])
-            i = stop
+            i += code
+            if i >= end:
+                break
+            body[i - start - 1] = 0
+        if i > end:
+            self._drop("bad_cobs", end - start)  # the last block runs past the delimiter
+            return None
         try:
-            frame = parse_body(b"\x00".join(blocks))
+            frame = parse_body(body)
         except FrameError as exc:
             self._drop(exc.cause or "bad_cobs", end - start)
             return None

@@ -70,38 +70,34 @@ def _fixed_layout(fields: tuple[Any, ...]) -> tuple[struct.Struct, tuple[int, ..
 def _flat_of(names: tuple[str, ...], counts: tuple[int, ...]) -> Callable[[Any], tuple[Any, ...]]:
     """The values of a fixed layout's fields in wire order, one per struct item: the
     fields themselves when all are scalars (one attrgetter), else arrays spread out."""
-    if len(names) > 1:
-        get: Callable[[Any], tuple[Any, ...]] = operator.attrgetter(*names)
-    else:
-        get = lambda msg: tuple(getattr(msg, name) for name in names)  # noqa: E731 (one field, or none)
     if all(count == 1 for count in counts):
-        return get
-
-    def flat(msg: Any) -> tuple[Any, ...]:
-        out: list[Any] = []
-        for value, count in zip(get(msg), counts):
-            if count == 1:
-                out.append(value)
-            else:
-                out.extend(value)
-        return tuple(out)
-
+        if len(names) > 1:
+            return operator.attrgetter(*names)
+        return lambda msg: tuple(getattr(msg, name) for name in names)  # one field, or none
+    # Generated, as quick_init's __init__ is: one tuple display with the arrays starred
+    # (SENSORS: ``(m.t_ms, *m.adc)``) costs a quarter of a loop extending a list.
+    items = "".join(f"m.{name}, " if count == 1 else f"*m.{name}, " for name, count in zip(names, counts))
+    namespace: dict[str, Any] = {}
+    exec(f"def flat(m):\n    return ({items})\n", {}, namespace)  # noqa: S102 (field names only)
+    flat: Callable[[Any], tuple[Any, ...]] = namespace["flat"]
     return flat
 
 
 def _args_of(counts: tuple[int, ...]) -> Callable[[tuple[Any, ...]], tuple[Any, ...]] | None:
     """The constructor's arguments from a fixed layout's unpacked items: None when they
-    are the items themselves (all scalars), else a function that gathers the arrays."""
+    are the items themselves (all scalars), else an itemgetter of an index per scalar and
+    a slice per array (SENSORS: ``flat[0], flat[1:5]``)."""
     if all(count == 1 for count in counts):
         return None
-    spans, i = [], 0
+    keys: list[int | slice] = []
+    i = 0
     for count in counts:
-        spans.append((i, count))
+        keys.append(i if count == 1 else slice(i, i + count))
         i += count
-
-    def args(flat: tuple[Any, ...]) -> tuple[Any, ...]:
-        return tuple(flat[i] if count == 1 else flat[i : i + count] for i, count in spans)
-
+    if len(keys) == 1:
+        only = keys[0]
+        return lambda flat: (flat[only],)
+    args: Callable[[tuple[Any, ...]], tuple[Any, ...]] = operator.itemgetter(*keys)
     return args
 
 
