@@ -31,8 +31,12 @@ run: $(STAMP)
 # rather than a test worker's core later.  Without its toolchain it is left to the
 # suite, which skips the AVR tests with one line; a build that fails is the AVR tests'
 # failure there, with the compiler's output.
+# The project's own modules are compiled once here: the editable install leaves them to
+# each process, and with PYTHONDONTWRITEBYTECODE set (as on this project's machines) each
+# of the suite's hundreds of processes would compile what it imports again.
 test:
 	@$(MAKE) -j2 --no-print-directory $(STAMP) test-firmware
+	@$(PY) -m compileall -q -j0 protocol firmware_model sim host tests
 	@echo "make: running the test suite, one worker per core (a few minutes)"
 	$(PY) -m pytest -q -n auto --dist loadfile
 
