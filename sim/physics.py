@@ -102,6 +102,7 @@ class RobotPhysics:
         gear.max_force = config.grip_torque_nm
         space.add(chassis, box, control, pivot, gear)
 
+        # The pymunk objects stay referenced: they own the handles below (freed with them).
         self._space = space
         self._chassis = chassis
         self._control = control
