@@ -8,7 +8,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test bench clean firmware
+.PHONY: run test test-firmware bench clean firmware
 
 # The install byte-compiles every file (no --no-compile): with PYTHONDONTWRITEBYTECODE set,
 # as on this project's machines, a module compiled at first import is never written back,
@@ -27,13 +27,13 @@ run: $(STAMP)
 	@echo "make: djsm run: train by reinforcement, evaluate, print the knowledge base"
 	$(VENV)/bin/djsm run
 
-# The install runs pip on one core; the AVR build (8 s of CPU) takes the other meanwhile,
-# rather than a test worker's core later.  Without its toolchain it is left to the
-# suite, which skips the AVR tests with one line; a build that fails is the AVR tests'
-# failure there, with the compiler's output.
-# The project's own modules are compiled once here: the editable install leaves them to
-# each process, and with PYTHONDONTWRITEBYTECODE set (as on this project's machines) each
-# of the suite's hundreds of processes would compile what it imports again.
+# Before the suite: the install runs pip on one core while the AVR build (8 s of CPU)
+# takes the other, rather than a test worker's core later (without its toolchain it is
+# left to the suite, which skips the AVR tests with one line; a build that fails is the
+# AVR tests' failure there, with the compiler's output).  Then the project's own modules
+# are compiled once: the editable install leaves them to each process, and with
+# PYTHONDONTWRITEBYTECODE set (as on this project's machines) each of the suite's
+# hundreds of processes would compile what it imports again.
 test:
 	@$(MAKE) -j2 --no-print-directory $(STAMP) test-firmware
 	@$(PY) -m compileall -q -j0 protocol firmware_model sim host tests
@@ -45,7 +45,6 @@ test:
 # own build takes (host/runtime/avr.py), so the suite finds it made.
 FIRMWARE_BUILD = env MAKEFLAGS= $(MAKE) -s --no-print-directory firmware
 
-.PHONY: test-firmware
 test-firmware:
 	@if command -v avr-gcc >/dev/null && pkg-config --exists simavr 2>/dev/null; then \
 	    echo "make: building the AVR firmware for its tests (log: $(AVR_OUT)/build.log)"; \
