@@ -38,7 +38,7 @@ test:
 	@$(MAKE) -j2 --no-print-directory $(STAMP) test-firmware
 	@$(PY) -m compileall -q -j0 protocol firmware_model sim host tests
 	@echo "make: running the test suite, one worker per core (a few minutes)"
-	$(PY) -m pytest -q -n auto --dist worksteal
+	$(PY) -m pytest -q -n auto --dist loadfile
 
 # Named through a variable: a recipe line that names $(MAKE) itself is run even by
 # `make -n`, and a dry run must write nothing.  The build takes the lock the suite's

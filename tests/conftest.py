@@ -50,13 +50,11 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     """Without the AVR toolchain its tests are left out and said so once (not one skip
     line per test): nothing is installed by the tests.
 
-    The order of tests is pytest-xdist's: ``make test`` runs ``--dist worksteal``,
-    205 and 206 s of pytest against 219 and 224 s with ``--dist loadfile`` on 2
-    cores, alternating.  Under loadfile a whole file went to one worker, and the
-    last long file ran alone while the other core idled.  Sorting the long files
-    first under loadfile had made it slower still (256 s against 224 s): two tests
-    that each drive several processes then ran side by side and oversubscribed the
-    cores."""
+    The order of files is pytest-xdist's: under ``--dist loadfile`` it hands out the
+    files with the most tests first (its ``--loadscope-reorder`` default).  The long
+    files first instead (``--no-loadscope-reorder`` after sorting them so) made
+    ``make test`` slower, 256 s against 224 s on 2 cores: two tests that each drive
+    several processes then run side by side and the cores are oversubscribed."""
     missing = avr.toolchain_missing()
     if not missing:
         return

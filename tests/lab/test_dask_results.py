@@ -1,7 +1,8 @@
 """``djsm results`` on a Dask cluster stores the runs of ``--jobs``, one for one.
 
 Apart from the other Dask tests (tests/lab/test_dask.py) because it is the longest
-of them, and its fixtures are not theirs.
+of them: under ``pytest -n --dist loadfile`` a file runs on one worker, so the two
+files can run side by side.
 """
 
 from __future__ import annotations
