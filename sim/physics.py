@@ -14,18 +14,19 @@ from __future__ import annotations
 import math
 
 import pymunk
+from pymunk._chipmunk_cffi import ffi as _ffi
 from pymunk._chipmunk_cffi import lib as _cp
 
 from sim.config import WorldConfig
 from sim.errors import PoseError
 
-# Every substep reads and writes the bodies through Chipmunk's own functions, on the
-# handles pymunk keeps (``Body._body``, ``Space._space``), with the same library handle
-# pymunk calls them through.  Each public property is a Python call (through a typing
-# mixin's ``__setattr__`` for the setters, a Vec2d built for the vectors) around that
-# same C call, and ``Space.step`` checks the bodies added since the last step and adds
-# what its callbacks deferred, neither of which this space ever has: together a tenth of
-# a sweep's run.  The arithmetic and the order of the calls are those of the properties,
+# Every substep reads and writes the bodies through Chipmunk's own functions, on
+# pointers borrowed from the handles pymunk keeps (``Body._body``, ``Space._space``),
+# with the same library handle pymunk calls them through.  Each public property is a
+# Python call (through a typing mixin's ``__setattr__`` for the setters, a Vec2d built
+# for the vectors) around that same C call, and ``Space.step`` checks the bodies added
+# since the last step and adds what its callbacks deferred, neither of which this space
+# ever has: together a tenth of a sweep's run.  The arithmetic and the order of the calls are those of the properties,
 # so a run is bit for bit what it was (the stored runs' test says so).  These names are
 # pymunk's since 6.x; pyproject caps pymunk below the next major version for them.
 
@@ -102,13 +103,17 @@ class RobotPhysics:
         gear.max_force = config.grip_torque_nm
         space.add(chassis, box, control, pivot, gear)
 
-        # The pymunk objects stay referenced: they own the handles below (freed with them).
+        # The pymunk objects own the Chipmunk memory; the handles below only borrow it.
+        # pymunk frees a space while the space's Python object still holds its shapes and
+        # joints, so none of them is garbage yet.  A handle that owned the space too made
+        # it outlive those containers, and a collection while it was then freed met their
+        # finalizers inside Chipmunk's iteration over the space, which aborts the process.
         self._space = space
         self._chassis = chassis
         self._control = control
-        self._cp_space = space._space
-        self._cp_chassis = chassis._body
-        self._cp_control = control._body
+        self._cp_space = _ffi.cast("cpSpace *", space._space)
+        self._cp_chassis = _ffi.cast("cpBody *", chassis._body)
+        self._cp_control = _ffi.cast("cpBody *", control._body)
 
     def _add_walls(self, space: pymunk.Space) -> None:
         xmin, ymin, xmax, ymax = self._field

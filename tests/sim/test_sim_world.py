@@ -5,6 +5,8 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
+import subprocess
+import sys
 from collections.abc import Sequence
 
 import numpy as np
@@ -278,3 +280,38 @@ def test_the_physics_reads_and_drives_the_bodies_pymunk_shows() -> None:
         assert theta == (chassis.angle + math.pi) % (2 * math.pi) - math.pi
         assert (ground_left, ground_right) == (forward - turn, forward + turn)
     assert chassis.position.x > 1.9, "its front reached the wall at x = 2"
+
+
+# A collection at the worst moment: inside each of the callbacks through which pymunk
+# walks a space it frees.  pymunk frees a space while its Python object still holds the
+# shapes and joints, so none of them is garbage then; a handle that kept the space
+# alive past that point let a collection here finalize them inside Chipmunk's locked
+# iteration, and Chipmunk aborts the process.
+_COLLECT_WHILE_PYMUNK_FREES = """
+import gc
+import pymunk._callbacks as callbacks
+from pymunk._chipmunk_cffi import ffi
+for name in ("ext_cpSpaceShapeIteratorFunc", "ext_cpSpaceConstraintIteratorFunc",
+             "ext_cpSpaceBodyIteratorFunc"):
+    def collecting(item, data, walk=getattr(callbacks, name)):
+        gc.collect()
+        return walk(item, data)
+    ffi.def_extern(name=name)(collecting)
+from sim.track import load_track
+from sim.world import LineWorld
+world = LineWorld(load_track("oval"))
+world.reset(seed=1, pose=(1.7, 0.75, 0.3))
+world.step(150, 150)
+del world
+gc.collect()
+print("freed")
+"""
+
+
+def test_a_collection_while_pymunk_frees_an_old_space_does_not_abort() -> None:
+    # Each reset builds a fresh space; the old one is freed then, and the last one when
+    # the world goes.  In a process of its own: an abort would take pytest with it.
+    done = subprocess.run([sys.executable, "-c", _COLLECT_WHILE_PYMUNK_FREES],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr[-600:]
+    assert done.stdout.split() == ["freed"]
