@@ -26,9 +26,10 @@ from sim.errors import PoseError
 # Python call (through a typing mixin's ``__setattr__`` for the setters, a Vec2d built
 # for the vectors) around that same C call, and ``Space.step`` checks the bodies added
 # since the last step and adds what its callbacks deferred, neither of which this space
-# ever has: together a tenth of a sweep's run.  The arithmetic and the order of the calls are those of the properties,
-# so a run is bit for bit what it was (the stored runs' test says so).  These names are
-# pymunk's since 6.x; pyproject caps pymunk below the next major version for them.
+# ever has: together a tenth of a sweep's run.  The arithmetic and the order of the
+# calls are those of the properties, so a run is bit for bit what it was (the stored
+# runs' test says so).  These names are pymunk's since 6.x; pyproject caps pymunk below
+# the next major version for them.
 
 # pymunk's defaults assume pixel units; in metres a 0.1 slop would allow 10 cm overlap.
 _COLLISION_SLOP_M = 0.0005
