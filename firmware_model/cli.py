@@ -34,6 +34,7 @@ from protocol import FirmwareConfig
 
 from . import memory_map as mm
 from .board import Board
+from .native import NativeBoard
 from .errors import FirmwareError
 from .flash import Flash
 from .serial_line import SPIN_S, SerialLine
@@ -56,6 +57,9 @@ def build_parser(prog: str = "python -m firmware_model") -> argparse.ArgumentPar
                    help="how long the superloop polls the port before it sleeps, microseconds "
                         f"(default {round(SPIN_S * 1e6)}; 0 where several boards share few cores)")
     p.add_argument("--memory-map", action="store_true", help="print the memory map and exit")
+    p.add_argument("--native", action="store_true",
+                   help="run the C firmware compiled for this machine in place of the model (built on "
+                        "first use with the system's C compiler; the same frames on the wire)")
     return p
 
 
@@ -121,12 +125,12 @@ def main(argv: Sequence[str] | None = None, prog: str = "python -m firmware_mode
                 if i != index:
                     port.close()
             name, port, flash = boards[index]
-            os._exit(_serve(name, port, flash, spin_s, [], f"firmware[{index + 1}]"))
+            os._exit(_serve(name, port, flash, spin_s, [], f"firmware[{index + 1}]", args.native))
         others.append(pid)
     for _, port, _ in boards[1:]:
         port.close()
     name, port, flash = boards[0]
-    code = _serve(name, port, flash, spin_s, others, "firmware[1]" if others else "firmware")
+    code = _serve(name, port, flash, spin_s, others, "firmware[1]" if others else "firmware", args.native)
     _signal_all(others, signal.SIGTERM)  # this board has stopped, whyever: so does the rack
     for pid in others:
         _, status = os.waitpid(pid, 0)
@@ -150,10 +154,11 @@ def _print_map(path: str) -> int:
 
 
 def _serve(name: str, port: serial.SerialBase, flash_path: str, spin_s: float, others: list[int],
-           who: str) -> int:
+           who: str, native: bool = False) -> int:
     """Boot the board on ``port`` from ``flash_path`` and serve it until a stop signal or
     until the host goes away; the signals that come are passed on to ``others`` (the
-    processes of the rack's other boards)."""
+    processes of the rack's other boards).  ``native``: the C firmware's board."""
+    make_board = NativeBoard if native else Board
     stop: list[int] = []
     reset: list[int] = []
     # A pipe per process: a signal must wake the superloop of the board it came to.
@@ -185,7 +190,7 @@ def _serve(name: str, port: serial.SerialBase, flash_path: str, spin_s: float, o
     size_before = os.path.getsize(flash_path) if os.path.isfile(flash_path) else None
     line = SerialLine(port, spin_s=spin_s, wake_fd=wake_r)
     try:
-        board = Board(line, flash_path)
+        board = make_board(line, flash_path)
         _say(who, f"serving port {name} with flash file {flash_path}{_flash_change(size_before)}; "
              "stop with Ctrl-C")
         while True:
@@ -194,7 +199,7 @@ def _serve(name: str, port: serial.SerialBase, flash_path: str, spin_s: float, o
                 break
             reset.clear()
             board.flash.close()
-            board = Board(line, flash_path)  # power-on reset: everything read from flash again
+            board = make_board(line, flash_path)  # power-on reset: everything read from flash again
             _say(who, f"reset: booted again from flash file {flash_path}")
     except FirmwareError as exc:
         print(f"error: {exc}", file=sys.stderr)

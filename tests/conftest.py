@@ -2,8 +2,9 @@
 suites that talk to a firmware process run against every backend of it.
 
 A backend is how the firmware runs as its own process on a serial device: ``model``
-(``python -m firmware_model``) or ``avr`` (the C firmware for the ATmega328P in
-simavr, :mod:`host.runtime.avr`).  Tests that take ``firmware_command`` run once per backend,
+(``python -m firmware_model``), ``avr`` (the C firmware for the ATmega328P in
+simavr, :mod:`host.runtime.avr`) or ``native`` (the same C firmware compiled for this
+machine, ``python -m firmware_model --native``).  Tests that take ``firmware_command`` run once per backend,
 one contract over every implementation; the AVR runs are left out, with one line
 at the end saying why and how to get them, where its toolchain is missing.
 """
@@ -18,9 +19,9 @@ import pytest
 
 from host.errors import FirmwareProcessError
 from host.runtime import avr
-from host.runtime.firmware_process import Command
+from host.runtime.firmware_process import Command, model_command, native_unavailable
 
-BACKENDS = ("model", "avr")
+BACKENDS = ("model", "avr", "native")
 _avr_state: dict[str, str | None] = {}
 
 
@@ -101,17 +102,34 @@ def avr_built() -> None:
         pytest.fail(broken)
 
 
+@pytest.fixture(scope="session")
+def native_built() -> None:
+    """The C firmware compiled for this machine (built on first use); skipped without a C compiler."""
+    why = native_unavailable()
+    if why is not None:
+        if "no C compiler" in why:
+            pytest.skip(f"native firmware tests skipped: {why}")
+        pytest.fail(why)
+
+
+def native_command(device: str, flash: str) -> list[str]:
+    """``python -m firmware_model --native`` on ``device`` with ``flash``."""
+    return [*model_command(device, flash), "--native"]
+
+
 @pytest.fixture(params=BACKENDS)
 def backend(request: pytest.FixtureRequest) -> str:
     if request.param == "avr":
         request.getfixturevalue("avr_built")
+    if request.param == "native":
+        request.getfixturevalue("native_built")
     return str(request.param)
 
 
 @pytest.fixture
 def firmware_command(backend: str) -> Command | None:
     """What FirmwareProcess starts for this backend (None: the model, its default)."""
-    return avr.command if backend == "avr" else None
+    return {"avr": avr.command, "native": native_command}.get(backend)
 
 
 def _children() -> set[int]:

@@ -13,7 +13,9 @@
 #include "learner.h"
 #include "uart.h"
 
+#ifndef DJSM_NATIVE
 extern char __heap_start;  /* the linker's end of data + bss + noinit */
+#endif
 
 /* The active config: its image (CFG_READ, HELLO's config_crc) and its parsed fields. */
 static uint8_t config_image[MM_CONFIG_COPY];
@@ -42,7 +44,13 @@ static uint16_t nacks __attribute__((section(".noinit")));
 
 static uint16_t ram_used(void)
 {
+#ifdef DJSM_NATIVE
+    /* Built for the host (native/native.c): no part's linker to ask; the model's figure. */
+    uint16_t words = config.capacity[0] + config.capacity[1] + config.capacity[2] + config.capacity[3];
+    return MM_RAM_USED_NO_TABLES + MM_WORD_BYTES * words;
+#else
     return (uint16_t)((uint16_t)&__heap_start - RAMSTART) + AVR_STACK_RESERVE;
+#endif
 }
 
 static uint16_t eeprom_used(void)

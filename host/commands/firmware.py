@@ -24,6 +24,9 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--memory-map", action="store_true", help="print the memory map and exit")
     p.add_argument("--avr", action="store_true",
                    help="run the C firmware for the ATmega328P in simavr (build it with make firmware)")
+    p.add_argument("--native", action="store_true",
+                   help="run the C firmware compiled for this machine in place of the model "
+                        "(built on first use with the system's C compiler)")
     p.add_argument("--realtime", action="store_true",
                    help="with --avr: simulated time follows wall time, as on a real part "
                         "(default: as fast as the simulation goes)")
@@ -40,6 +43,10 @@ def _avr_memory_map() -> int:
 
 
 def main(args: argparse.Namespace) -> int:
+    if args.avr and args.native:
+        print("error: --avr and --native: give one of them (the C firmware in simavr, or compiled "
+              "for this machine)", file=sys.stderr)
+        return 2
     if args.avr:
         try:
             if args.memory_map:
@@ -56,4 +63,6 @@ def main(args: argparse.Namespace) -> int:
         argv += ["--port", args.port]
     if args.memory_map:
         argv.append("--memory-map")
+    if args.native:
+        argv.append("--native")
     return firmware_model.main(argv, prog="djsm firmware")

@@ -45,10 +45,10 @@ from sim import LineWorld, load_track
 
 from host.errors import FirmwareProcessError, HostError, NackError
 from host.lab.experiment import RunSpec, run_experiment
-from host.lab.sweep import map_runs, seed_specs
+from host.lab.sweep import firmware_used, map_runs, seed_specs
 from host.logs.writer import SessionLog
 from host.runtime import avr, flasher
-from host.runtime.firmware_process import FirmwareProcess, InProcessFirmware
+from host.runtime.firmware_process import FirmwareProcess, InProcessFirmware, native_unavailable
 from host.runtime.link import Link
 from host.runtime.session import Session
 from host.runtime.transports.memory import memory_pair
@@ -105,12 +105,13 @@ def _percentile(values: list[float], q: float) -> float:
     return values[min(len(values) - 1, int(q * len(values)))]
 
 
-def firmware_tick_times(ticks: int, seed: int = 4) -> list[float]:
+def firmware_tick_times(ticks: int, seed: int = 4, native: bool = False) -> list[float]:
     """Seconds per firmware superloop pass that handles one SENSORS (decode, decide,
-    classify, closure, encode), timed around ``poll`` of an in-process board."""
+    classify, closure, encode), timed around ``poll`` of an in-process board (the
+    model's, or with ``native`` the C firmware's compiled here, ctypes calls included)."""
     times: list[float] = []
     with tempfile.TemporaryDirectory() as tmp:
-        fw = InProcessFirmware(Path(tmp) / "bench.flash")
+        fw = InProcessFirmware(Path(tmp) / "bench.flash", native=native)
         board = fw.board
         track = load_track("oval")
         world = LineWorld(track)
@@ -345,6 +346,10 @@ def run_bench(quick: bool = False, log: Callable[[str], None] = print, track: st
     ticks = 500 if quick else 3000
     repeats = 1 if quick else 5
     results: dict[str, Any] = {}
+    why_not = native_unavailable()
+    native = why_not is None
+    if not native:
+        log(f"native C firmware: not here ({why_not}); the sweep runs on the model")
     log("reference loop ...")
     start_ms = reference_loop_ms(1 if quick else 5)
     with tempfile.TemporaryDirectory() as tmp:
@@ -358,6 +363,12 @@ def run_bench(quick: bool = False, log: Callable[[str], None] = print, track: st
         rate, nbytes = _lockstep_ticks_per_s(fw.link, ticks, repeats)
         fw.__exit__()
         results["ticks_per_s_inprocess"] = round(rate, 1)
+        if native:
+            log("lockstep in process, the native C firmware ...")
+            fw = InProcessFirmware(Path(tmp) / "native.flash", native=True)
+            rate, _ = _lockstep_ticks_per_s(fw.link, ticks, repeats)
+            fw.__exit__()
+            results["ticks_per_s_native"] = round(rate, 1)
         log("lockstep in process with a session log ...")
         session_log = SessionLog(Path(tmp) / "bench.jsonl", "bench")
         fw = InProcessFirmware(Path(tmp) / "log.flash", attach=session_log.attach)
@@ -372,6 +383,10 @@ def run_bench(quick: bool = False, log: Callable[[str], None] = print, track: st
     results["firmware_tick_p50_us"] = round(_percentile(times, 0.50) * 1e6, 1)
     results["firmware_tick_p99_us"] = round(_percentile(times, 0.99) * 1e6, 1)
     results["firmware_tick_max_us"] = round(max(times) * 1e6, 1)
+    if native:
+        times = firmware_tick_times(ticks * 2, native=True)
+        results["native_tick_p50_us"] = round(_percentile(times, 0.50) * 1e6, 1)
+        results["native_tick_p99_us"] = round(_percentile(times, 0.99) * 1e6, 1)
     log("closure cost ...")
     results["closure_cost"] = closure_cost_table((1, 8, 31) if quick else (1, 4, 8, 16, 24, 31))
     log("simulator step ...")
@@ -407,21 +422,58 @@ def run_bench(quick: bool = False, log: Callable[[str], None] = print, track: st
     else:
         log("AVR tick over a default run (C firmware in simavr) ...")
         results.update(avr_tick_figures(spec))
-    log(f"sweep with {SWEEP_JOBS} jobs ...")
     n = 2 if quick else SWEEP_RUNS
     specs = seed_specs(dataclasses.replace(spec), range(1, n + 1))
     runs: list[dict[str, Any]] = []
+    # As `djsm sweep` runs by default (--firmware auto); then, as its control, the same
+    # runs on the model, which must come out the same.
+    log(f"sweep with {SWEEP_JOBS} jobs ({'native C firmware' if native else 'model'}) ...")
     wall = _timed(lambda: runs.extend(map_runs(specs, SWEEP_JOBS)))
     results["sweep_runs"] = n
+    results["sweep_firmware"] = firmware_used(runs)
     results["sweep_runs_per_min"] = round(n / wall * 60, 1)
+    if native:
+        log("the same sweep on the model ...")
+        model_runs: list[dict[str, Any]] = []
+        wall = _timed(lambda: model_runs.extend(map_runs(specs, SWEEP_JOBS, firmware="model")))
+        results["sweep_runs_per_min_model"] = round(n / wall * 60, 1)
+        if [_untimed(r) for r in model_runs] != [_untimed(r) for r in runs]:
+            raise HostError("the sweep on the native firmware and on the model gave different runs")
     ticks = statistics.mean(run_ticks(r) for r in runs)
     results["sweep_ticks_per_run"] = round(ticks)
     # The rate the sweep would reach if the link and the host cost nothing: each job's
-    # core running the simulator's step and the firmware's tick alone, for those ticks.
-    results["sweep_ceiling_runs_per_min"] = round(SWEEP_JOBS * 60 * compute / ticks, 1)
+    # core running the simulator's step and the sweep's firmware's tick alone, for those ticks.
+    tick_us = results["native_tick_p50_us"] if native else results["firmware_tick_p50_us"]
+    sweep_compute = 1e6 / (results["sim_step_us"] + tick_us)
+    results["sweep_ceiling_runs_per_min"] = round(SWEEP_JOBS * 60 * sweep_compute / ticks, 1)
     results["sweep_share_of_ceiling"] = round(results["sweep_runs_per_min"] / results["sweep_ceiling_runs_per_min"], 3)
     results["reference_loop_ms"] = [start_ms, reference_loop_ms(1 if quick else 5)]
     return results
+
+
+def _untimed(run: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in run.items() if k != "timing"}
+
+
+def _native_rows(r: dict[str, Any]) -> list[tuple[str, Any]]:
+    """The C firmware compiled here, beside the model's figures (absent where it cannot build)."""
+    if "ticks_per_s_native" not in r:
+        return []
+    return [
+        ("lockstep ticks/s in process, native C firmware (same bytes)", r["ticks_per_s_native"]),
+        ("native C firmware tick p50 / p99, us (ctypes calls included)",
+         f"{r['native_tick_p50_us']} / {r['native_tick_p99_us']}"),
+    ]
+
+
+def _sweep_rows(r: dict[str, Any]) -> list[tuple[str, Any]]:
+    """The timed sweep, named by its firmware, and its control on the model."""
+    firmware = {"native": "native C firmware", "model": "model"}.get(r.get("sweep_firmware", "model"), "model")
+    rows: list[tuple[str, Any]] = [
+        (f"djsm sweep --jobs {SWEEP_JOBS}, runs/min ({r['sweep_runs']} runs, {firmware})", r["sweep_runs_per_min"])]
+    if "sweep_runs_per_min_model" in r:
+        rows.append(("  the same runs on the model (the same results), runs/min", r["sweep_runs_per_min_model"]))
+    return rows
 
 
 def _ceiling_rows(r: dict[str, Any]) -> list[tuple[str, Any]]:
@@ -461,6 +513,7 @@ def format_bench(r: dict[str, Any]) -> str:
     rows = [
         ("lockstep ticks/s over a pty (firmware process)", r["ticks_per_s_pty"]),
         ("lockstep ticks/s in process (same bytes)", r["ticks_per_s_inprocess"]),
+        *_native_rows(r),
         ("lockstep ticks/s in process, session log attached", r["ticks_per_s_inprocess_logged"]),
         ("session log, bytes per control tick", r["log_bytes_per_tick"]),
         ("firmware tick p50 / p99 / max, us", f"{r['firmware_tick_p50_us']} / {r['firmware_tick_p99_us']} / {r['firmware_tick_max_us']}"),
@@ -470,7 +523,7 @@ def format_bench(r: dict[str, Any]) -> str:
         ("encode / decode DRIVE, us", f"{r['encode_drive_us']} / {r['decode_drive_us']}"),
         (f"one default djsm run, wall s (median of {RUN_REPEATS})", r["run_wall_s"]),
         *_command_rows(r),
-        (f"djsm sweep --jobs {SWEEP_JOBS}, runs/min ({r['sweep_runs']} runs)", r["sweep_runs_per_min"]),
+        *_sweep_rows(r),
         *_sweep_ceiling_rows(r),
         ("bytes per control tick (both directions)", r["bytes_per_tick"]),
         *([(f"reference: {REFERENCE_ADDS:,} Python additions, ms (at start / at end)",
@@ -547,7 +600,11 @@ def readme_speed(r: dict[str, Any]) -> str:
               f"{r['log_bytes_per_tick']:.0f} bytes per control tick."]
     if "sweep_ceiling_runs_per_min" in r:
         lines[-1] += (f" A run of the timed sweep is {r['sweep_ticks_per_run']:,} control ticks; with the link and the "
-                      f"host costing nothing, {SWEEP_JOBS} cores running the simulator's step and the firmware's tick "
-                      f"alone would make {r['sweep_ceiling_runs_per_min']:.0f} such runs a minute, and the sweep makes "
-                      f"{r['sweep_share_of_ceiling'] * 100:.0f}% of that.")
+                      f"host costing nothing, {SWEEP_JOBS} cores running the simulator's step and the sweep's "
+                      f"firmware's tick alone would make {r['sweep_ceiling_runs_per_min']:.0f} such runs a minute, and "
+                      f"the sweep makes {r['sweep_share_of_ceiling'] * 100:.0f}% of that.")
+    if "sweep_runs_per_min_model" in r:
+        lines[-1] += (f" The sweep runs the C firmware compiled for this machine in each worker (`djsm sweep "
+                      f"--firmware auto`); the same runs on the model, which come out the same, make "
+                      f"{r['sweep_runs_per_min_model']:.0f} a minute.")
     return "\n".join(lines)

@@ -21,6 +21,7 @@ from typing import Any
 from host.lab.experiment import RunSpec, log_meta, run_experiment
 from host.lab.pool import Jobs, map_ordered
 from host.logs.writer import SessionLog
+from host.runtime.firmware_process import in_process_where
 
 
 def run_log_path(log_dir: str | Path, spec: RunSpec) -> Path:
@@ -28,25 +29,35 @@ def run_log_path(log_dir: str | Path, spec: RunSpec) -> Path:
     return Path(log_dir) / f"djsm-sweep-seed-{spec.seed}.jsonl.gz"
 
 
-def run_one(spec: RunSpec, log_dir: str | Path | None = None) -> dict[str, Any]:
-    """One run of ``spec`` in this process (a pure function of it); with ``log_dir`` its session log there."""
+def run_one(spec: RunSpec, log_dir: str | Path | None = None, firmware: str = "auto") -> dict[str, Any]:
+    """One run of ``spec`` in this process (a pure function of it); with ``log_dir`` its
+    session log there.  ``firmware`` picks the firmware in this process
+    (:func:`in_process_where`): the same run whichever it is, only faster or slower."""
+    where = in_process_where(firmware)
     if log_dir is None:
-        return run_experiment(spec, where="inprocess")
+        return run_experiment(spec, where=where)
     track = spec.load_track()
     with SessionLog(run_log_path(log_dir, spec), "sweep") as log:
-        log.meta(**log_meta(spec, "inprocess", track))
-        result = run_experiment(spec, where="inprocess", on_tick=log.on_tick, attach=log.attach)
+        log.meta(**log_meta(spec, where, track))
+        result = run_experiment(spec, where=where, on_tick=log.on_tick, attach=log.attach)
         log.event("result", result=result)
     return result
 
 
 def map_runs(specs: Sequence[RunSpec], jobs: Jobs,
              on_done: Callable[[dict[str, Any]], None] | None = None,
-             log_dir: str | Path | None = None) -> list[dict[str, Any]]:
+             log_dir: str | Path | None = None, firmware: str = "auto") -> list[dict[str, Any]]:
     """Run every spec on ``jobs`` (worker processes here, or an open engine); results in
     the order of ``specs``; with ``log_dir`` a log per run there (written by the worker
-    that ran it: on a cluster, on that worker's machine)."""
-    return map_ordered(functools.partial(run_one, log_dir=log_dir), specs, jobs, on_done)
+    that ran it: on a cluster, on that worker's machine); ``firmware`` as :func:`run_one`
+    takes it, decided by each worker for itself."""
+    return map_ordered(functools.partial(run_one, log_dir=log_dir, firmware=firmware), specs, jobs, on_done)
+
+
+def firmware_used(runs: Sequence[dict[str, Any]]) -> str:
+    """Which firmware ran ``runs`` (``native``, ``model``, or both names where workers differed)."""
+    names = {"native" if r.get("timing", {}).get("where") == "native" else "model" for r in runs}
+    return "+".join(sorted(names)) or "none"
 
 
 def seed_specs(base: RunSpec, seeds: Iterable[int]) -> list[RunSpec]:

@@ -5,10 +5,13 @@ The subprocess is ``python -m firmware_model --port <pty> --flash <file>``, exac
 as a user would start it, or any other firmware that takes a port and a flash file
 (``command``: the C firmware in simavr, :mod:`host.runtime.avr`); the in-process board goes
 through ``firmware_model.boot``, the package's one public entry point, on an
-in-memory port.  :func:`firmware_link` picks one of them, or a user's device, by name.
+in-memory port: the model, or (``native``) the C firmware compiled for this machine.
+:func:`firmware_link` picks one of them, or a user's device, by name.
 """
 
 from __future__ import annotations
+
+import functools
 
 import signal
 import subprocess
@@ -259,11 +262,16 @@ class FirmwareRack:
 
 
 class InProcessFirmware:
-    """The firmware model in this process, pumped by the link between its reads."""
+    """The firmware in this process, pumped by the link between its reads: the model,
+    or with ``native`` the C firmware compiled for this machine."""
 
-    def __init__(self, flash_path: str | Path, attach: Callable[[Link], None] | None = None) -> None:
+    def __init__(self, flash_path: str | Path, attach: Callable[[Link], None] | None = None,
+                 native: bool = False) -> None:
         host_end, board_end = memory_pair()
-        self.board = firmware_model.boot(board_end, str(flash_path))
+        try:
+            self.board = firmware_model.boot(board_end, str(flash_path), native=native)
+        except firmware_model.NativeBuildError as exc:
+            raise FirmwareProcessError(str(exc)) from exc
         self.link = Link(host_end, pump=self.board.poll)
         if attach is not None:
             attach(self.link)
@@ -277,8 +285,37 @@ class InProcessFirmware:
 
 
 #: Where a run's firmware can be started here: the model as its own process, the model
-#: in this process, the C firmware for the ATmega328P in simavr as its own process.
-STARTED_HERE = ("subprocess", "inprocess", "avr")
+#: in this process, the C firmware for the ATmega328P in simavr as its own process, the
+#: same C firmware compiled for this machine in this process.
+STARTED_HERE = ("subprocess", "inprocess", "avr", "native")
+#: Of those, the ones that run in this process (pumped, on an in-memory port).
+IN_PROCESS = ("inprocess", "native")
+
+
+#: What ``--firmware`` of a sweep takes: the firmware its runs put in their process.
+FIRMWARE_CHOICES = ("auto", "native", "model")
+
+
+@functools.cache
+def native_unavailable() -> str | None:
+    """None when the C firmware builds and loads for this machine, else why not (once a process)."""
+    return firmware_model.native_available()
+
+
+def in_process_where(firmware: str = "auto") -> str:
+    """The ``where`` of a run whose firmware is in this process: ``native`` (the C firmware
+    compiled here) or ``inprocess`` (the model).  ``auto`` takes the C one where it builds:
+    the same frames, byte for byte, in about 70% of the time."""
+    if firmware not in FIRMWARE_CHOICES:
+        raise FirmwareProcessError(f"firmware {firmware!r}: give one of {', '.join(FIRMWARE_CHOICES)}")
+    if firmware == "model":
+        return "inprocess"
+    why = native_unavailable()
+    if why is None:
+        return "native"
+    if firmware == "native":
+        raise FirmwareProcessError(f"the native firmware cannot run here: {why}")
+    return "inprocess"
 
 
 @contextmanager
@@ -296,8 +333,8 @@ def firmware_link(where: str, flash: str | None = None,
             command = (lambda device, path: avr.command(device, path, stats=avr_stats)) if where == "avr" else None
             with FirmwareProcess(flash_path, attach=attach, command=command) as link:
                 yield link
-        elif where == "inprocess":
-            with InProcessFirmware(flash_path, attach=attach) as link:
+        elif where in IN_PROCESS:
+            with InProcessFirmware(flash_path, attach=attach, native=where == "native") as link:
                 yield link
         else:
             # Short reads, so that a resend on a lossy line waits its own timeout, not the port's.

@@ -14,6 +14,7 @@ from host import cli
 from host.commands.common import spec_from
 from host.lab.bench import TARGETS, format_bench, readme_speed, run_command, run_ticks
 from host.lab.experiment import RunSpec, run_experiment
+from host.runtime.firmware_process import native_unavailable
 from paths import REPO, RING
 
 FIGURES = (
@@ -47,6 +48,15 @@ def test_bench_json_has_every_figure(tmp_path: Path) -> None:
     # Printed under the run it stands beside, a process of its own.
     assert re.search(rf"^one default djsm run, wall s .*\n  as `djsm run --no-log --quiet`, a process of its own"
                      rf" +{data['run_command_wall_s']}$", p.stdout, re.M)
+    # The sweep runs as `djsm sweep` does by default: on the C firmware compiled here
+    # where it builds, with the same runs on the model beside it (the bench checks they agree).
+    if native_unavailable() is None:
+        assert data["sweep_firmware"] == "native"
+        for key in ("ticks_per_s_native", "native_tick_p50_us", "native_tick_p99_us", "sweep_runs_per_min_model"):
+            assert isinstance(data[key], (int, float)) and data[key] > 0, key
+        assert "runs, native C firmware)" in p.stdout and "the same runs on the model" in p.stdout
+    else:
+        assert data["sweep_firmware"] == "model" and "sweep_runs_per_min_model" not in data
     # The machine's speed at the start and at the end, so a slow stretch shows.
     start_ms, end_ms = data["reference_loop_ms"]
     assert start_ms > 0 and end_ms > 0 and "Python additions, ms (at start / at end)" in p.stdout

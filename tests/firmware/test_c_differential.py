@@ -1,22 +1,26 @@
-"""The C firmware in simavr against the model: the same frames in, the same frames out.
+"""The C firmware against the model: the same frames in, the same frames out.
 
-For one config and seed the host runs the same closed loop (training by
-reinforcement, then work mode from an evaluation start) on the model in this
-process and on the AVR over a real pty.  Every frame the firmware sends must be
-the model's byte for byte, with its sequence number, except the RAM figure that
-HELLO and TELEMETRY report (the real build's, by design); since the loop is
-closed, equal answers also mean the AVR was fed the same SENSORS stream.  Both end
-with the same knowledge base.  A short ``djsm run --avr`` writes the JSON of the
-same run on the model, timing and that RAM figure aside.
+Both builds of the C firmware are held to the model: ``avr`` (the ATmega328P build in
+simavr, over a real pty) and ``native`` (the same sources compiled for this machine,
+in this process).  For one config and seed the host runs the same closed loop
+(training by reinforcement, then work mode from an evaluation start) on the model in
+this process and on the C build.  Every frame the firmware sends must be the model's
+byte for byte, with its sequence number, except, for the AVR, the RAM figure that HELLO
+and TELEMETRY report (the real build's, by design; the native build reports the
+model's); since the loop is closed, equal answers also mean the C build was fed the
+same SENSORS stream.  Both end with the same knowledge base.  A short ``djsm run
+--avr`` writes the JSON of the same run on the model, timing and that RAM figure
+aside, and a sweep on the native build writes the model's runs.
 """
 
 from __future__ import annotations
 
+import functools
 import json
 import subprocess
 import sys
-from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -40,17 +44,21 @@ WORK_TICKS = 250
 RAM_FIELD = {MsgType.HELLO: 7, MsgType.TELEMETRY: 34}
 
 
-@pytest.fixture(autouse=True)
-def _needs_avr(avr_built: None) -> Iterator[None]:
-    yield
+#: The C firmware's builds, each held to the model (conftest's ``backend`` fixture builds them).
+C_BUILDS = ("avr", "native")
 
 
-def normalised(frame: Frame) -> tuple[int, int, bytes]:
-    payload = frame.payload
-    at = RAM_FIELD.get(frame.type)
-    if at is not None:
-        payload = payload[:at] + b"\0\0" + payload[at + 2:]
-    return frame.type, frame.seq, payload
+def comparable(frames: list[tuple[int, int, bytes]], backend: str) -> list[tuple[int, int, bytes]]:
+    """Frames as compared with ``backend``'s: for the AVR, the RAM figure zeroed."""
+    if backend != "avr":
+        return frames
+    out = []
+    for typ, seq, payload in frames:
+        at = RAM_FIELD.get(typ)
+        if at is not None:
+            payload = payload[:at] + b"\0\0" + payload[at + 2:]
+        out.append((typ, seq, payload))
+    return out
 
 
 def closed_loop(where: str, variant: str, seed: int, track_name: str, conflict: int = ConflictPolicy.SPECIFIC,
@@ -61,7 +69,7 @@ def closed_loop(where: str, variant: str, seed: int, track_name: str, conflict: 
 
     def attach(link: Link) -> None:
         def tap(direction: str, frame: Frame, msg: Message | None) -> None:
-            (rx if direction == "rx" else tx).append(normalised(frame))
+            (rx if direction == "rx" else tx).append((frame.type, frame.seq, frame.payload))
         link.taps.append(tap)
 
     config = FirmwareConfig(seed=seed, target=target, features=parse_variant(variant).bits, conflict=conflict)
@@ -87,17 +95,27 @@ def closed_loop(where: str, variant: str, seed: int, track_name: str, conflict: 
     return rx, tx, kb
 
 
+@functools.cache
+def model_loop(*args: Any, **kwargs: Any) -> tuple[list, list, KbSnapshot]:
+    """The model's side of a closed loop, made once for both C builds (under ``--dist
+    loadfile`` a module's tests share one worker, so they share this cache too)."""
+    return closed_loop("inprocess", *args, **kwargs)
+
+
+@pytest.mark.parametrize("backend", C_BUILDS, indirect=True)
 @pytest.mark.parametrize("track", TRACKS, ids=("ring", "oval"))
 @pytest.mark.parametrize("seed", SEEDS)
 @pytest.mark.parametrize("variant", PRESETS)
-def test_the_avr_answers_as_the_model_byte_for_byte(variant: str, seed: int, track: str) -> None:
-    model_rx, model_tx, model_kb = closed_loop("inprocess", variant, seed, track)
-    avr_rx, avr_tx, avr_kb = closed_loop("avr", variant, seed, track)
-    assert len(avr_rx) == len(model_rx)
-    for i, (want, got) in enumerate(zip(model_rx, avr_rx)):
-        assert got == want, f"frame {i} of the firmware differs: model {want}, avr {got}"
-    assert avr_tx == model_tx  # hence the same SENSORS stream
-    assert avr_kb == model_kb
+def test_the_c_firmware_answers_as_the_model_byte_for_byte(variant: str, seed: int, track: str,
+                                                           backend: str) -> None:
+    model_rx, model_tx, model_kb = model_loop(variant, seed, track)
+    c_rx, c_tx, c_kb = closed_loop(backend, variant, seed, track)
+    model_rx, c_rx = comparable(model_rx, backend), comparable(c_rx, backend)
+    assert len(c_rx) == len(model_rx)
+    for i, (want, got) in enumerate(zip(model_rx, c_rx)):
+        assert got == want, f"frame {i} of the firmware differs: model {want}, {backend} {got}"
+    assert c_tx == model_tx  # hence the same SENSORS stream
+    assert c_kb == model_kb
     kinds = {t for t, _, _ in model_rx}
     assert {MsgType.DRIVE, MsgType.EVENT}.issubset(kinds)
     assert model_kb.examples_pos or model_kb.examples_neg
@@ -127,15 +145,17 @@ OTHERS = [
 ]
 
 
+@pytest.mark.parametrize("backend", C_BUILDS, indirect=True)
 @pytest.mark.parametrize("variant, conflict, target", OTHERS, ids=[v for v, _, _ in OTHERS])
 def test_every_other_switch_and_conflict_policy_answers_as_the_model(variant: str, conflict: int,
-                                                                     target: str) -> None:
-    model = closed_loop("inprocess", variant, 4, RING, conflict, target, train_ticks=600)
-    board = closed_loop("avr", variant, 4, RING, conflict, target, train_ticks=600)
-    assert board[0] == model[0] and board[1] == model[1] and board[2] == model[2]
+                                                                     target: str, backend: str) -> None:
+    model = model_loop(variant, 4, RING, conflict, target, train_ticks=600)
+    board = closed_loop(backend, variant, 4, RING, conflict, target, train_ticks=600)
+    assert comparable(board[0], backend) == comparable(model[0], backend)
+    assert board[1] == model[1] and board[2] == model[2]
 
 
-def test_a_short_djsm_run_on_the_avr_writes_the_models_json(tmp_path: Path) -> None:
+def test_a_short_djsm_run_on_the_avr_writes_the_models_json(tmp_path: Path, avr_built: None) -> None:
     runs = {}
     for where in ("--avr", "--inprocess"):
         out = tmp_path / f"run{where}.json"
@@ -155,11 +175,36 @@ def test_a_short_djsm_run_on_the_avr_writes_the_models_json(tmp_path: Path) -> N
     assert avr["training"]["sim_seconds"] <= 20.0 and avr["link"]["crc_errors"] == 0
 
 
-def test_a_teacher_run_on_the_avr_is_the_models() -> None:
+@pytest.mark.parametrize("backend", C_BUILDS, indirect=True)
+def test_a_teacher_run_on_the_c_firmware_is_the_models(backend: str) -> None:
     spec = RunSpec(seed=2, track=RING, variant="paper", mode="teacher", max_train_s=4.0)
     model = run_experiment(spec, where="inprocess")
-    board = run_experiment(spec, where="avr")
+    board = run_experiment(spec, where=backend)
     for r in (model, board):
         r.pop("timing")
-        r["firmware"].pop("ram_used")
+        if backend == "avr":
+            r["firmware"].pop("ram_used")
     assert board == model and model["training"]["examples_pos"] > 0
+
+
+def test_a_sweep_on_the_native_firmware_writes_the_models_runs(tmp_path: Path, native_built: None) -> None:
+    """`djsm sweep --firmware native` and `--firmware model`: the same runs, field for field
+    (the RAM figure too), only the timing differs; the sweep says which ran."""
+    out = {}
+    for firmware in ("native", "model"):
+        out[firmware] = tmp_path / f"{firmware}.json"
+        p = subprocess.run([sys.executable, "-m", "host.cli", "sweep", "--target", "P1 OR P2", "--seeds", "2",
+                            "--track", RING, "--variant", "default+side", "--max-train-s", "30", "--quiet",
+                            "--firmware", firmware, "--json", str(out[firmware])],
+                           capture_output=True, text=True, timeout=300, stdin=subprocess.DEVNULL)
+        assert p.returncode == 0, p.stderr
+        assert f"firmware {firmware}" in p.stdout
+    native, model = (json.loads(out[f].read_text()) for f in ("native", "model"))
+    assert native["timing"]["firmware"] == "native" and model["timing"]["firmware"] == "model"
+    assert [r["timing"]["where"] for r in native["runs"]] == ["native", "native"]
+    for sweep in (native, model):
+        sweep.pop("timing")
+        for r in sweep["runs"]:
+            r.pop("timing")
+    assert native == model
+    assert any(r["training"]["examples_pos"] for r in model["runs"])
