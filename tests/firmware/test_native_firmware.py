@@ -153,3 +153,34 @@ def test_without_a_c_compiler_native_is_one_clear_error_and_auto_runs_the_model(
     assert auto.returncode == 0, auto.stderr
     assert "firmware model" in auto.stdout and (tmp_path / "s.json").exists()
     assert not (tmp_path / "build").exists() or not list((tmp_path / "build").glob("*.so"))
+
+
+def test_raw_byte_streams_of_any_length_get_the_models_answers(tmp_path: Path) -> None:
+    """Garbage with and without delimiters, frames too long for the buffer, and frames
+    split across writes at every length, then a PING: the model's answers and counters."""
+    model, native = both(tmp_path)
+    rng = random.Random(3)
+    ping = encode_message(Ping(0xBEEF), 9)
+    stream = b"".join([
+        bytes(rng.randrange(1, 256) for _ in range(5000)), ping,  # no delimiter for 5000 bytes
+        b"\x01" * 300 + b"\x00", ping,                            # too long for the buffer
+        bytes(rng.randrange(256) for _ in range(4000)), b"\x00", ping,
+    ])
+    got_model: list[tuple[int, int, bytes]] = []
+    got_native: list[tuple[int, int, bytes]] = []
+    at = 0
+    while at < len(stream):
+        n = rng.choice((1, 2, 3, 7, 64, 255, 256, 257, 600))
+        got_model += answers(model, stream[at:at + n])
+        got_native += answers(native, stream[at:at + n])
+        at += n
+    status = encode_message(StatusReq(), 10)
+    got_model += answers(model, status)
+    got_native += answers(native, status)
+    assert got_native == got_model
+    # The first PING ends the 5000 bytes' frame and goes with it; the other two are answered.
+    assert [t for t, _, _ in got_native].count(MsgType.PONG) == 2
+    telemetry = decode_payload(MsgType.TELEMETRY, got_native[-1][2])
+    assert isinstance(telemetry, Telemetry) and telemetry.rx_bad_frames > 0 and telemetry.rx_dropped_bytes > 5000
+    model.close()
+    native.close()
