@@ -159,6 +159,8 @@ def _serve(name: str, port: serial.SerialBase, flash_path: str, spin_s: float, o
     until the host goes away; the signals that come are passed on to ``others`` (the
     processes of the rack's other boards).  ``native``: the C firmware's board."""
     make_board = NativeBoard if native else Board
+    if native:
+        who += " (native C)"
     stop: list[int] = []
     reset: list[int] = []
     # A pipe per process: a signal must wake the superloop of the board it came to.
