@@ -12,7 +12,6 @@ in-memory port: the model, or (``native``) the C firmware compiled for this mach
 from __future__ import annotations
 
 import functools
-
 import signal
 import subprocess
 import sys
