@@ -7,6 +7,7 @@ them are made here, and nothing is typed by hand.
 
 from __future__ import annotations
 
+import collections
 import json
 import statistics
 from collections.abc import Iterable, Sequence
@@ -367,7 +368,11 @@ def cost_line(runs: dict[str, list[dict[str, Any]]], machine: dict[str, Any]) ->
     unique = {id(r): r for study in runs.values() for r in study}.values()
     seconds = sum(r.get("timing", {}).get("wall_s", 0.0) for r in unique)
     cores = max(1, int(machine.get("cores") or 1))
-    return (f"Its {len(unique)} DJSM runs took {seconds / 60:.0f} min of one core in all (the sum of their "
+    # The firmware changes how long a run takes, never what it gives (the differential tests).
+    ran = collections.Counter("the C firmware compiled for this machine" if r.get("timing", {}).get("where") == "native"
+                              else "the firmware model" for r in unique)
+    on = ", ".join(f"{n} on {firmware}" for firmware, n in sorted(ran.items()))
+    return (f"Its {len(unique)} DJSM runs ({on}) took {seconds / 60:.0f} min of one core in all (the sum of their "
             f"`timing.wall_s`), about {seconds / 60 / cores:.0f} min of wall time with `--jobs {cores}` "
             "(the Q-learning baseline comes on top).")
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from host.doc_blocks import read_block
-from host.lab.pages import regenerate
+from host.lab.pages import cost_line, regenerate
 from host.lab.experiment import RunSpec
 from host.lab.presets import canonical, parse_variant
 from host.lab.store import RunStore, spec_key
@@ -168,3 +168,13 @@ def test_djsm_results_no_run_without_stored_runs_is_one_error_and_writes_nothing
     err = capsys.readouterr().err
     assert err.startswith("djsm results: error: --no-run: ") and "holds no run of reproduction" in err
     assert err.count("\n") == 1 and list(tmp_path.iterdir()) == [], "nothing is written"
+
+
+def test_the_cost_line_says_which_firmware_ran_the_runs() -> None:
+    native = {"timing": {"wall_s": 90.0, "where": "native"}}
+    model = {"timing": {"wall_s": 30.0, "where": "inprocess"}}
+    line = cost_line({"a": [native, model], "b": [native]}, {"cores": 2})
+    # A run shared by two studies counts once.
+    assert line.startswith("Its 2 DJSM runs (1 on the C firmware compiled for this machine, 1 on the firmware "
+                           "model) took 2 min of one core in all")
+    assert "about 1 min of wall time with `--jobs 2`" in line
