@@ -270,7 +270,9 @@ def sim_step_us(steps: int = 5000) -> float:
         for i in range(steps):
             world.step(150, 0 if (i // 50) % 2 else 150)
         samples.append((time.perf_counter() - t0) / steps)
-    return statistics.median(samples) * 1e6
+    # The best of the repeats: the step's cost with the core to itself, as a ceiling needs
+    # (a repeat that shared the core with other work says more of that work than of the step).
+    return min(samples) * 1e6
 
 
 def codec_us(n: int = 20000) -> dict[str, float]:
