@@ -16,8 +16,10 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from paths import REPO
 
 from host.errors import FirmwareProcessError
+from host.lab.store import RunStore
 from host.runtime import avr
 from host.runtime.firmware_process import Command, model_command, native_unavailable
 
@@ -110,6 +112,13 @@ def native_built() -> None:
         if "no C compiler" in why:
             pytest.skip(f"native firmware tests skipped: {why}")
         pytest.fail(why)
+
+
+@pytest.fixture(scope="session")
+def page_store() -> RunStore:
+    """The runs of docs/results.md (``docs/results/runs.jsonl``), read once per test
+    process: the file is tens of megabytes of JSON, seconds to parse.  Tests only read it."""
+    return RunStore(REPO / "docs" / "results" / "runs.jsonl")
 
 
 def native_command(device: str, flash: str) -> list[str]:

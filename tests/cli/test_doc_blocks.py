@@ -51,10 +51,10 @@ def test_readme_speed_block_is_the_output_of_djsm_bench() -> None:
         "README is out of step with docs/bench.json: run make bench"
 
 
-def test_readme_learning_block_is_the_output_of_djsm_results() -> None:
+def test_readme_learning_block_is_the_output_of_djsm_results(page_store: RunStore) -> None:
     block = read_block(README.read_text(), "learning")
     plan = Plan.from_options(block)
-    store = RunStore(REPO / "docs" / "results" / "runs.jsonl")
+    store = page_store
     studies = plan.studies()
     runs = {name: run_study(studies[name], store, 1, lambda _: None, run=False)
             for name in ("reproduction", "recommended", "earlier", "reflex", "generalisation",
@@ -62,9 +62,9 @@ def test_readme_learning_block_is_the_output_of_djsm_results() -> None:
     assert block == readme_learning(plan, runs), "README is out of step with docs/results: run djsm results --readme"
 
 
-def test_readme_example_block_is_a_stored_run_of_djsm_run() -> None:
+def test_readme_example_block_is_a_stored_run_of_djsm_run(page_store: RunStore) -> None:
     study = Plan.from_options(read_block(README.read_text(), "learning")).studies()["recommended"]
-    store = RunStore(REPO / "docs" / "results" / "runs.jsonl")
+    store = page_store
     runs = {"recommended": run_study(study, store, 1, lambda _: None, run=False)}
     example = readme_example(runs)
     assert example is not None and re.search(r"11223344 (\w\w )?FBLR", example)

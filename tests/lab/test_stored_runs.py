@@ -7,18 +7,14 @@ alters a stored run must regenerate the store (``djsm results``) in the same cha
 
 from __future__ import annotations
 
-import json
-
 import pytest
 
 from host.lab.experiment import RunSpec, run_experiment
 from host.lab.presets import canonical, parse_variant
 from host.lab.store import RunStore, spec_key
-from paths import REPO
 
 pytestmark = pytest.mark.slow  # many full runs: left out of the fast inner loop
 
-STORE = REPO / "docs" / "results" / "runs.jsonl"
 #: (variant, seed): paper twice (a good run and a bad one, both short: the long ones
 #: are the failure modes of tests/lab/test_failure_modes.py), the recommended preset,
 #: an earlier one, and a reflex preset.
@@ -27,22 +23,18 @@ TRAINING_KEYS = ("sim_seconds", "laps", "complete", "examples_pos", "examples_ne
                  "classified")
 
 
-def _stored(variant: str, seed: int) -> tuple[dict, dict]:
-    for line in STORE.read_text().splitlines():
-        row = json.loads(line)
-        spec = row["spec"]
-        # By what ran (the result's variant), not by the spelling: `default` moves.
-        if (canonical(row["result"]["variant"]), spec["seed"], spec["target"], spec["track"], spec["mode"],
-                spec["max_train_s"]) == (canonical(variant), seed, "P2", "oval", "rl", 300.0) \
-                and "result_v1" in row["result"]:
-            return spec, row["result"]
-    raise AssertionError(f"no stored run of {variant} seed {seed}")
+def _stored(store: RunStore, variant: str, seed: int) -> tuple[RunSpec, dict]:
+    """The stored run of ``variant`` (P2 on oval, reinforcement, the default caps):
+    found by the features that ran, not by the spelling (``default`` moves)."""
+    spec = RunSpec(variant=canonical(variant), seed=seed)
+    found = store.get([spec])
+    assert found and "result_v1" in found[0], f"no stored run of {variant} seed {seed}"
+    return spec, found[0]
 
 
 @pytest.mark.parametrize(("variant", "seed"), SAMPLE, ids=[f"{canonical(v)}-{s}" for v, s in SAMPLE])
-def test_a_stored_run_made_again_is_the_same(variant: str, seed: int) -> None:
-    spec_row, stored = _stored(variant, seed)
-    spec = RunSpec(**{**spec_row, "variant": canonical(variant)})
+def test_a_stored_run_made_again_is_the_same(page_store: RunStore, variant: str, seed: int) -> None:
+    spec, stored = _stored(page_store, variant, seed)
     fresh = run_experiment(spec, where="inprocess")
     for key in ("positive", "negative", "examples"):
         assert fresh[key] == stored[key], key
@@ -50,11 +42,11 @@ def test_a_stored_run_made_again_is_the_same(variant: str, seed: int) -> None:
         assert fresh["training"][key] == stored["training"][key], key
     assert (fresh["result"], fresh["result_v1"]) == (stored["result"], stored["result_v1"])
     assert fresh["evaluation"]["starts"] == stored["evaluation"]["starts"]
-    assert fresh["variant"] == canonical(variant) and fresh["features"] == RunStore(STORE).get([spec])[0]["features"]
+    assert fresh["variant"] == canonical(variant) and fresh["features"] == stored["features"]
 
 
-def test_the_store_finds_a_run_by_its_features_whatever_the_spelling() -> None:
-    store = RunStore(STORE)
+def test_the_store_finds_a_run_by_its_features_whatever_the_spelling(page_store: RunStore) -> None:
+    store = page_store
     long = RunSpec(variant="forward_closed_ban_goal", seed=1, track="oval")
     for spelling in ("jsm_v1", "paper+forward+closed+ban+goal", "analogy_v1-analogy-approach-strict"):
         assert spec_key(RunSpec(variant=spelling, seed=1, track="oval")) == spec_key(long)

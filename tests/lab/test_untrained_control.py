@@ -15,6 +15,7 @@ import pytest
 
 from host.lab.experiment import RunSpec, run_experiment
 from host.lab.presets import presets
+from host.runtime.firmware_process import in_process_where
 from sim import BUILTIN_TRACKS
 
 pytestmark = pytest.mark.slow  # many full runs: left out of the fast inner loop
@@ -23,8 +24,10 @@ pytestmark = pytest.mark.slow  # many full runs: left out of the fast inner loop
 @functools.cache
 def untrained(preset: str, track: str) -> dict[str, Any]:
     """The run of ``preset`` on ``track`` trained for 0.01 s, made once: a run is a pure
-    function of its spec, and the earlier verdict is read from a run the first test made."""
-    return run_experiment(RunSpec(variant=preset, track=track, seed=1, max_train_s=0.01), where="inprocess")
+    function of its spec, and the earlier verdict is read from a run the first test made.
+    On the C firmware where it builds here, as a sweep runs it (the same frames as the
+    model's, tests/firmware/test_c_differential.py), else on the model."""
+    return run_experiment(RunSpec(variant=preset, track=track, seed=1, max_train_s=0.01), where=in_process_where())
 
 
 @pytest.mark.parametrize("track", BUILTIN_TRACKS)
