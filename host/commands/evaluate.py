@@ -7,11 +7,12 @@ from contextlib import ExitStack
 from pathlib import Path
 
 from protocol.limits import DEFAULT_BAUD
-from sim import BUILTIN_TRACKS, SimError, load_track
+from sim import BUILTIN_TRACKS
 
 from host.commands.common import add_strict_option, warn_flash, write_json
 from host.errors import UsageError
 from host.lab.experiment import DEFAULT_TRACK, evaluate_only
+from host.lab.tracks import find_track
 from host.logs.writer import add_log_options, open_session_log
 from host.outputs import OutputPath
 from host.runtime import kb_tools
@@ -80,6 +81,6 @@ def main(args: argparse.Namespace) -> int:
 def _track_dict(name: str) -> dict[str, object] | None:
     """The track for the report's path figure; a bad name is evaluate_only's to report."""
     try:
-        return load_track(name).to_dict()
-    except SimError:
+        return find_track(name).to_dict()
+    except UsageError:
         return None

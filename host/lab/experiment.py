@@ -35,7 +35,7 @@ from protocol import (
 )
 from protocol.config_image import IMAGE_SIZE
 from protocol.limits import DEFAULT_BAUD
-from sim import EdgeFollower, EvaluationError, LineWorld, Observation, SimError, Track, WorldConfig, load_track
+from sim import EdgeFollower, EvaluationError, LineWorld, Observation, Track, WorldConfig
 from sim.evaluation import OFF_LINE_WIDTHS, V1, V2, evaluation_starts
 
 from host.errors import LinkError, UsageError
@@ -43,6 +43,7 @@ from host.lab.evaluation import evaluate_controller, evaluation_block, teacher_s
 from host.lab.presets import DEFAULT, Variant, parse_variant, variant_of_bits
 from host.lab.starts import StartRobots, TickCallback, controller_of, is_watched, run_starts, side_by_side, \
     start_jobs, start_seeds
+from host.lab.tracks import find_track
 from host.runtime import flasher
 from host.runtime.firmware_process import STARTED_HERE, firmware_link
 from host.runtime.kb_tools import kb_json
@@ -95,10 +96,8 @@ class RunSpec:
         return parse_variant(self.variant)
 
     def load_track(self) -> Track:
-        try:
-            return load_track(self.track)
-        except SimError as exc:
-            raise UsageError(str(exc)) from exc
+        """The track of the run (:func:`~host.lab.tracks.find_track`)."""
+        return find_track(self.track)
 
     def check(self) -> None:
         if self.mode not in RUN_MODES:
@@ -452,10 +451,7 @@ def evaluate_only(where: str = "subprocess", flash: str | None = None, track_nam
     the robot's config is read, before the evaluation, and may refuse it by raising.
     The ``evaluation`` block is the one :func:`run_experiment` writes.
     """
-    try:
-        track = load_track(track_name)
-    except SimError as exc:
-        raise UsageError(str(exc)) from exc
+    track = find_track(track_name)
     wall0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="djsm-") as tmp:
         flash = flash or (str(Path(tmp) / "robot.flash") if where in STARTED_HERE else None)

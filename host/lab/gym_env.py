@@ -17,10 +17,11 @@ from gymnasium import spaces
 
 from protocol import FirmwareConfig, TargetExpressionError, compile_target
 from protocol.target import truth
-from sim import LineWorld, Observation, SensorHysteresis, SimError, Track, WorldConfig, load_track
+from sim import LineWorld, Observation, SensorHysteresis, SimError, Track, WorldConfig
 from sim.track import Pose
 
 from host.errors import UsageError
+from host.lab.tracks import find_track
 
 #: Action index -> move letter; the order of ``FirmwareConfig.pwm``.
 MOVES: tuple[str, ...] = ("F", "B", "L", "R")
@@ -47,10 +48,7 @@ def bits_mask(bits: Sequence[int] | np.ndarray) -> int:
 def resolve_track(track: str | Track) -> Track:
     if isinstance(track, Track):
         return track
-    try:
-        return load_track(track)
-    except SimError as exc:
-        raise UsageError(str(exc)) from exc
+    return find_track(track)
 
 
 def target_table(target: str) -> int:
