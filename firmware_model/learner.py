@@ -130,6 +130,8 @@ class Learner:
         self.astern = features.astern
         self.central = features.central
         self.settle = features.settle
+        self.spent = features.spent
+        self.toward = features.toward
         #: Variant settle: a judgement waiting for the tick after a change of S,
         #: (S held, its move, the S it changed to); None when none waits.
         self.passing: tuple[int, int, int] | None = None
@@ -538,6 +540,9 @@ class Learner:
         if self.untried and self.mode == Mode.LEARN_RL:
             tried = self._exact_bits(Sign.POS, s) | self._exact_bits(Sign.NEG, s)
             fresh = [a for a in moves if not tried & action_bit(a)]
+            turn = self._toward(s, fresh)
+            if turn:
+                return turn
             if self._ahead(s, fresh):
                 return Action.F
             if self._astern(s, fresh):
@@ -545,6 +550,8 @@ class Learner:
             if fresh:
                 return fresh[self.rng.below(len(fresh))]
         invalid = self.invalid_bits(s)
+        if self.spent and self._spent(s, moves, invalid):
+            invalid = 0  # every move judged bad here: none is known better, all are drawn
         valid = [a for a in moves if not invalid & action_bit(a)] or list(moves)
         if self.eager and Action.F in valid and self.target(s):
             return Action.F
@@ -557,6 +564,21 @@ class Learner:
         if self.central and not seen_mask(s) & _INNER:
             return False
         return self.ahead and Action.F in fresh and self.target(s)
+
+    def _spent(self, s: int, moves: Sequence[int], invalid: int) -> bool:
+        """Variant ``spent``: whether every move of S is ruled out here, by a (-)hypothesis
+        (``invalid``) or a (-)example of exactly S; then all are drawn."""
+        bad = invalid | self._exact_bits(Sign.NEG, s)
+        return all(bad & action_bit(a) for a in moves)
+
+    def _toward(self, s: int, fresh: Sequence[int]) -> int:
+        """Variant ``toward``: the turn toward a lone outer sensor, first among the untried
+        moves ``fresh`` of a state on the target (0: none)."""
+        if not self.toward or not self.target(s):
+            return 0
+        seen = seen_mask(s)
+        turn = Action.L if seen == 0b0001 else Action.R if seen == 0b1000 else 0
+        return turn if turn in fresh else 0
 
     def _astern(self, s: int, fresh: Sequence[int]) -> bool:
         """Variant ``astern``: lost after the line was seen, B is drawn first among the

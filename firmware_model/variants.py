@@ -106,6 +106,15 @@ class Features:
     #: "sensors 1 and 2" and nothing; the loss is then the verdict of the move that
     #: drove into the corner, not of the one that had one tick to act.
     settle: bool = False
+    #: Every move of a state has a (-)example there or is ruled out by a (-)hypothesis:
+    #: all are drawn, as when every move is invalid.  An exact (-)example alone does not
+    #: make a move invalid, so at a corner where each move was judged bad the one not
+    #: ruled out by a hypothesis was drawn every time, a loop training never left.
+    spent: bool = False
+    #: With ``untried``: in a state on the target where sensor 1 or 4 alone sees the
+    #: line, the turn toward it (L, R) is the first untried move drawn, before ``ahead``'s
+    #: F: the line is at the row's edge, where F drives off it.
+    toward: bool = False
 
 
 FORWARD_MOVES = (Action.F, Action.L, Action.R)
@@ -147,4 +156,6 @@ def features_of(bits: int) -> Features:
         astern=_on(bits, "astern"),
         central=_on(bits, "central"),
         settle=_on(bits, "settle"),
+        spent=_on(bits, "spent"),
+        toward=_on(bits, "toward"),
     )

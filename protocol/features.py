@@ -77,6 +77,10 @@ FEATURES: tuple[FeatureBit, ...] = (
                ("ahead",)),
     FeatureBit(27, "settle", "a state seen for one tick only is a passage: the move held before it is "
                              "judged by the state after it, and its own move is not judged"),
+    FeatureBit(28, "spent", "every move of a state judged bad there (a (-)example or hypothesis): all are "
+                            "drawn, as when every move is invalid"),
+    FeatureBit(29, "toward", "on the target, the turn toward an outer sensor seeing alone is the first of "
+                             "the untried moves drawn", ("untried",)),
 )
 
 #: The memory pairs a variant's state carries, in word order (pair 1 first).

@@ -185,7 +185,9 @@
 #define FEAT_ASTERN                  (1UL << 25)  /* lost after the line was seen, B is the first of the untried moves drawn */
 #define FEAT_CENTRAL                 (1UL << 26)  /* with ahead, F comes first only while sensor 2 or 3 sees the line */
 #define FEAT_SETTLE                  (1UL << 27)  /* a state seen for one tick only is a passage: the move held before it is judged by the state after it, and its own move is not judged */
-#define FEAT_KNOWN_MASK              0x0FFFFFFFUL
+#define FEAT_SPENT                   (1UL << 28)  /* every move of a state judged bad there (a (-)example or hypothesis): all are drawn, as when every move is invalid */
+#define FEAT_TOWARD                  (1UL << 29)  /* on the target, the turn toward an outer sensor seeing alone is the first of the untried moves drawn */
+#define FEAT_KNOWN_MASK              0x3FFFFFFFUL
 /* {switch, any of these}: one row per need of a switch ("a|b": either will do);
  * an image with a switch and none of the switches of one of its rows is refused. */
 #define FEATURE_NEEDS_TABLE \
@@ -201,9 +203,10 @@
     {FEAT_REVISE, 0x00000004UL}, \
     {FEAT_ASTERN, 0x00002000UL}, \
     {FEAT_ASTERN, 0x00000002UL}, \
-    {FEAT_CENTRAL, 0x00800000UL} \
+    {FEAT_CENTRAL, 0x00800000UL}, \
+    {FEAT_TOWARD, 0x00002000UL} \
 
-#define FEATURE_NEEDS_COUNT          13
+#define FEATURE_NEEDS_COUNT          14
 
 /* --- DJSM runtime constants (firmware_model/learner.py, rng.py) --- */
 #define CROSSING_GAP_MS              100

@@ -399,6 +399,36 @@ static bool ahead(uint16_t s, const uint8_t *fresh, uint8_t k)
     return false;
 }
 
+/* Variant toward: the turn toward a lone outer sensor is drawn first among the
+ * untried moves of a state on the target (0: none). */
+static uint8_t toward(uint16_t s, const uint8_t *fresh, uint8_t k)
+{
+    if (!on(FEAT_TOWARD) || !target(s))
+        return 0;
+    uint8_t seen = seen_mask((uint8_t)s), turn;
+    if (seen == 0x1)
+        turn = ACT_L;
+    else if (seen == 0x8)
+        turn = ACT_R;
+    else
+        return 0;
+    for (uint8_t i = 0; i < k; i++)
+        if (fresh[i] == turn)
+            return turn;
+    return 0;
+}
+
+/* Variant spent: whether every move of S has a (-)example there or is ruled out by a
+ * (-)hypothesis (``invalid``); then all are drawn. */
+static bool spent(uint16_t s, const uint8_t *mv, uint8_t n, uint8_t invalid)
+{
+    uint8_t bad = invalid | exact_bits(SIGN_NEG, s);
+    for (uint8_t i = 0; i < n; i++)
+        if (!(bad & action_bit(mv[i])))
+            return false;
+    return true;
+}
+
 /* Variant astern: lost after the line was seen, B is drawn first among the untried
  * moves. */
 static bool astern(uint16_t s, const uint8_t *fresh, uint8_t k)
@@ -421,6 +451,9 @@ static uint8_t draw(uint16_t s)
         for (uint8_t i = 0; i < n; i++)
             if (!(tried & action_bit(mv[i])))
                 pick[k++] = mv[i];
+        uint8_t turn = toward(s, pick, k);
+        if (turn)
+            return turn;
         if (ahead(s, pick, k))
             return ACT_F;
         if (astern(s, pick, k))
@@ -429,6 +462,8 @@ static uint8_t draw(uint16_t s)
             return pick[rng_below(k)];
     }
     uint8_t invalid = invalid_bits(s);
+    if (on(FEAT_SPENT) && spent(s, mv, n, invalid))
+        invalid = 0;  /* every move judged bad here: none is known better, all are drawn */
     k = 0;
     for (uint8_t i = 0; i < n; i++)
         if (!(invalid & action_bit(mv[i])))

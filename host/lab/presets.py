@@ -216,3 +216,8 @@ register("memory_v5", ("forward", "closed", "strict", "ban", "goal", "analogy", 
                        "sighted", "patient", "steady", "brief", "ahead", "revise", "astern", "settle"),
          "memory_v4 with a one-tick state a passage: the move before it is judged by the state "
          "after it")
+register("memory_v6", ("forward", "closed", "strict", "ban", "goal", "analogy", "cases", "untried", "exact", "retreat",
+                       "sighted", "patient", "steady", "brief", "ahead", "revise", "astern", "settle", "spent",
+                       "toward"),
+         "memory_v5 with all moves drawn where each was judged bad, and the turn toward a lone "
+         "outer sensor tried first on the target")

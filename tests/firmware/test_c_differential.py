@@ -142,6 +142,10 @@ OTHERS = [
     ("jsm_v1+revise+retreat+untried+astern+sighted+ahead+central", ConflictPolicy.VOTE, "P1 OR P2"),
     # A one-tick state a passage: the move before it judged by the state after it.
     ("paper+forward+strict+settle", ConflictPolicy.SPECIFIC, "P2"),
+    # The turn toward a lone outer sensor first (the first case's frames change with it
+    # in its 600 ticks), and all moves drawn where each was judged bad (the second's).
+    ("jsm_v1+untried+spent+toward", ConflictPolicy.SPECIFIC, "P1 OR P2 OR P3 OR P4"),
+    ("memory_v5+spent+toward", ConflictPolicy.SPECIFIC, "P2"),
 ]
 
 
