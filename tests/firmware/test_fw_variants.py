@@ -570,3 +570,53 @@ def test_settle_judges_the_move_before_a_one_tick_state_by_the_state_after_it() 
     learner.on_sensors(40, lost)  # the verdict of the move in "sensor 2 alone" waits a tick
     assert make_word(sensor_vector((True, True, False, False)), into) in learner.kb.examples(Sign.POS)
     assert make_word(sensor_vector((False, True, False, False)), there) in learner.kb.examples(Sign.NEG)
+
+
+def test_spent_draws_every_move_where_each_was_judged_bad() -> None:
+    # Sensors 1 and 2 at a corner's vertex: F, L and R each a (-)example there, L and R
+    # also ruled out by (-)hypotheses. Without spent F, the one move no hypothesis rules
+    # out, is drawn every time; with it all three are.
+    s = sensor_vector((True, True, False, False))
+    bases = on('forward', 'untried')
+
+    def firsts(variant: int) -> set[int]:
+        drawn = set()
+        for seed in range(1, 60):
+            learner, _ = make(variant, seed=seed, target="P2")
+            for move in (Action.F, Action.L, Action.R):
+                learner.kb.examples(Sign.NEG).append(make_word(s, move))
+            learner.kb.hypotheses(Sign.NEG).append(make_word(0b00010000, Action.L))
+            learner.kb.hypotheses(Sign.NEG).append(make_word(0b00010000, Action.R))
+            drawn.add(learner.draw(s))
+        return drawn
+
+    assert firsts(bases) == {Action.F}
+    assert firsts(bases | on('spent')) == {Action.F, Action.L, Action.R}
+    # While the move no hypothesis rules out has no (-)example there, it is still the
+    # only one drawn, spent or not.
+    learner, _ = make(bases | on('spent'), seed=3, target="P2")
+    for move in (Action.L, Action.R):
+        learner.kb.examples(Sign.NEG).append(make_word(s, move))
+        learner.kb.hypotheses(Sign.NEG).append(make_word(0b00010000, move))
+    learner.kb.examples(Sign.POS).append(make_word(s, Action.F))
+    assert {learner.draw(s) for _ in range(30)} == {Action.F}
+
+
+def test_toward_turns_toward_a_lone_outer_sensor_first_on_the_target_only() -> None:
+    soft = "P1 OR P2 OR P3 OR P4"
+    variant = on('forward', 'untried', 'ahead', 'toward')
+    for sees, turn in (((True, False, False, False), Action.L), ((False, False, False, True), Action.R)):
+        s = sensor_vector(sees)
+        assert {make(variant, seed=seed, target=soft)[0].draw(s) for seed in range(1, 40)} == {turn}
+        without = {make(on('forward', 'untried', 'ahead'), seed=seed, target=soft)[0].draw(s) for seed in range(1, 40)}
+        assert without == {Action.F}, "ahead's F first without toward"
+        # Off the target (P2 with sensor 1 or 4 alone) the untried moves are drawn as before.
+        learner, _ = make(variant, seed=7, target="P2")
+        assert {learner.draw(s) for _ in range(40)} == {Action.F, Action.L, Action.R}
+        # Once the turn has a verdict there, ahead's F comes next.
+        learner, _ = make(variant, seed=2, target=soft)
+        learner.kb.examples(Sign.NEG).append(make_word(s, turn))
+        assert learner.draw(s) == Action.F
+    # Two sensors, or an inner one alone: F first, as ahead has it.
+    for sees in ((True, True, False, False), (False, True, False, False)):
+        assert {make(variant, seed=seed, target=soft)[0].draw(sensor_vector(sees)) for seed in range(1, 40)} == {Action.F}
