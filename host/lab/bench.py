@@ -556,6 +556,8 @@ class Target:
     unit: str = ""
     #: Shown as value * scale (a fraction as a percentage).
     scale: float = 1.0
+    #: Decimals shown: enough that a figure just past its bound does not read as the bound.
+    decimals: int = 1
 
     def met(self, r: dict[str, Any]) -> bool:
         value = float(r[self.key])
@@ -566,7 +568,7 @@ class Target:
 TARGETS = (
     Target("lockstep ticks/s over a pty", "ticks_per_s_pty", 5000, True),
     Target("firmware tick p99", "firmware_tick_p99_us", 1000, False, " us"),
-    Target("one default djsm run over the pty", "run_wall_s", 2.0, False, " s"),
+    Target("one default djsm run over the pty", "run_wall_s", 2.0, False, " s", decimals=2),
     Target(f"djsm sweep --jobs {SWEEP_JOBS}, runs/min", "sweep_runs_per_min", 100, True),
     Target("link utilisation at 115200 baud, 100 Hz", "link_utilisation_115200", 0.35, False, " %", 100.0),
     Target("AVR worst control tick at 16 MHz (CPU)", "avr_tick_busy_max_us", 2000, False, " us"),
@@ -574,7 +576,7 @@ TARGETS = (
 
 
 def _shown(target: Target, value: float) -> str:
-    return f"{value * target.scale:,.1f}{target.unit}"
+    return f"{value * target.scale:,.{target.decimals}f}{target.unit}"
 
 
 def readme_speed(r: dict[str, Any]) -> str:
