@@ -55,6 +55,11 @@ LINE_LOST = sensor_vector((False, False, False, False))
 #: An edge sensor flickers on and off while the robot follows the line's edge; the
 #: robot (about 0.15 m/s) covers 1.5 cm, less than the line's width, in this time.
 CROSSING_GAP_MS = 100
+#: Variant fleeting: a rule's move held less than this in a state where two or more
+#: sensors see the line is not judged.  The robot (about 0.15 m/s) covers 9 mm in this
+#: time and a pivot swings the row less, while two sensors see a 2 cm line only with
+#: the row well on it: a move cannot lose it so soon, the state was a passage.
+FLEETING_MS = 60
 # Variant crossing_hold: the bits of the "last S" byte above the four seen bits.
 _SEEN_BITS = 0b1111
 _SIDE_HELD = 0x10  # the side came from a crossing and is held until the row is off it
@@ -132,6 +137,7 @@ class Learner:
         self.settle = features.settle
         self.spent = features.spent
         self.toward = features.toward
+        self.fleeting = features.fleeting
         #: Variant settle: a judgement waiting for the tick after a change of S,
         #: (S held, its move, the S it changed to); None when none waits.
         self.passing: tuple[int, int, int] | None = None
@@ -267,6 +273,8 @@ class Learner:
             if judged:
                 return self._rule5(t_ms)
             self._clear_hold()
+        elif s != self.hold_s and self._fleeting(random_hold, t_ms):
+            self._clear_hold()  # a passage, not an outcome: the move had no time to act
         elif s != self.hold_s:
             if judged and self.settle:
                 self.passing = (self.hold_s, self.hold_action, s)  # judged next tick
@@ -282,6 +290,12 @@ class Learner:
         elif random_hold:
             return self._drive(t_ms, self.hold_action, Source.RANDOM)
         return None
+
+    def _fleeting(self, random_hold: bool, t_ms: int) -> bool:
+        """Variant ``fleeting``: whether the rule's move held in ``hold_s`` ended too soon to
+        be judged: under FLEETING_MS, with two or more sensors seeing the line there."""
+        return (self.fleeting and not random_hold and t_ms - self.hold_t0 < FLEETING_MS
+                and _popcount(seen_mask(self.hold_s)) >= 2)
 
     def _settle(self, passing: tuple[int, int, int], s: int, t_ms: int, learning: bool) -> None:
         """Variant ``settle``: the move held until the last tick's change of S

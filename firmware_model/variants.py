@@ -115,6 +115,11 @@ class Features:
     #: line, the turn toward it (L, R) is the first untried move drawn, before ``ahead``'s
     #: F: the line is at the row's edge, where F drives off it.
     toward: bool = False
+    #: A rule's move held less than ``FLEETING_MS`` in a state where two or more sensors
+    #: see the line is not judged when S changes: the row moved well under the line's
+    #: width, so the state was one the robot was passing through, and what changed it was
+    #: the moves before.  Draws are judged as before.
+    fleeting: bool = False
 
 
 FORWARD_MOVES = (Action.F, Action.L, Action.R)
@@ -158,4 +163,5 @@ def features_of(bits: int) -> Features:
         settle=_on(bits, "settle"),
         spent=_on(bits, "spent"),
         toward=_on(bits, "toward"),
+        fleeting=_on(bits, "fleeting"),
     )

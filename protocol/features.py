@@ -81,6 +81,8 @@ FEATURES: tuple[FeatureBit, ...] = (
                             "drawn, as when every move is invalid"),
     FeatureBit(29, "toward", "on the target, the turn toward an outer sensor seeing alone is the first of "
                              "the untried moves drawn", ("untried",)),
+    FeatureBit(30, "fleeting", "a rule's move that ends within a few ticks where two or more sensors see "
+                               "the line is not judged: it had no time to lose a line that wide"),
 )
 
 #: The memory pairs a variant's state carries, in word order (pair 1 first).

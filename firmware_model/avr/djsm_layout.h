@@ -187,7 +187,8 @@
 #define FEAT_SETTLE                  (1UL << 27)  /* a state seen for one tick only is a passage: the move held before it is judged by the state after it, and its own move is not judged */
 #define FEAT_SPENT                   (1UL << 28)  /* every move of a state judged bad there (a (-)example or hypothesis): all are drawn, as when every move is invalid */
 #define FEAT_TOWARD                  (1UL << 29)  /* on the target, the turn toward an outer sensor seeing alone is the first of the untried moves drawn */
-#define FEAT_KNOWN_MASK              0x3FFFFFFFUL
+#define FEAT_FLEETING                (1UL << 30)  /* a rule's move that ends within a few ticks where two or more sensors see the line is not judged: it had no time to lose a line that wide */
+#define FEAT_KNOWN_MASK              0x7FFFFFFFUL
 /* {switch, any of these}: one row per need of a switch ("a|b": either will do);
  * an image with a switch and none of the switches of one of its rows is refused. */
 #define FEATURE_NEEDS_TABLE \
@@ -210,6 +211,7 @@
 
 /* --- DJSM runtime constants (firmware_model/learner.py, rng.py) --- */
 #define CROSSING_GAP_MS              100
+#define FLEETING_MS                  60
 #define ZERO_SEED_REPLACEMENT        0x9E3779B9UL
 
 #endif

@@ -22,7 +22,7 @@ import construct as cs  # noqa: E402
 
 from firmware_model import memory_map as mm  # noqa: E402
 from firmware_model.flash import KB_MAGIC  # noqa: E402
-from firmware_model.learner import CROSSING_GAP_MS  # noqa: E402
+from firmware_model.learner import CROSSING_GAP_MS, FLEETING_MS  # noqa: E402
 from firmware_model.rng import ZERO_SEED_REPLACEMENT  # noqa: E402
 from firmware_model.board import FW_VERSION  # noqa: E402
 from protocol import config_image as ci  # noqa: E402
@@ -109,6 +109,7 @@ def header() -> str:
     lines.append(_define("FEATURE_NEEDS_COUNT", len(needs)))
     lines += ["", "/* --- DJSM runtime constants (firmware_model/learner.py, rng.py) --- */"]
     lines.append(_define("CROSSING_GAP_MS", CROSSING_GAP_MS))
+    lines.append(_define("FLEETING_MS", FLEETING_MS))
     lines.append(_define("ZERO_SEED_REPLACEMENT", f"0x{ZERO_SEED_REPLACEMENT:08X}UL"))
     lines += ["", "#endif", ""]
     return "\n".join(lines)

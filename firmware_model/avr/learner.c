@@ -555,6 +555,14 @@ static bool on_the_way(uint16_t s, bool random_hold)
     return on(FEAT_PATIENT) && (random_hold || steady()) && !target(s) && !target((uint16_t)st.hold_s);
 }
 
+/* Variant fleeting: whether the rule's move held in hold_s ended too soon to be
+ * judged: under FLEETING_MS, with two or more sensors seeing the line there. */
+static bool fleeting(bool random_hold, uint32_t t_ms)
+{
+    return on(FEAT_FLEETING) && !random_hold && age_below(t_ms, st.hold_t0, FLEETING_MS)
+        && popcount8(seen_mask((uint8_t)st.hold_s)) >= 2;
+}
+
 /* Variant crossing_hold: true when a crossing segment decides the side now. */
 static bool crossed_held(uint8_t seen, bool lost_valid, uint32_t lost_t0)
 {
@@ -704,7 +712,9 @@ decision_t learner_on_sensors(uint32_t t_ms, const uint16_t adc[4])
                 return rule5(t_ms);  /* the timeout ran out on the way to the target */
             clear_hold();
         } else if ((int16_t)s != st.hold_s) {
-            if (judged && on(FEAT_SETTLE)) {
+            if (fleeting(random_hold, t_ms)) {
+                /* a passage, not an outcome: the rule's move had no time to act */
+            } else if (judged && on(FEAT_SETTLE)) {
                 st.passing_s = st.hold_s;  /* judged next tick, by the state S settles in */
                 st.passing_action = st.hold_action;
                 st.passing_to = s;

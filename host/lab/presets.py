@@ -221,3 +221,8 @@ register("memory_v6", ("forward", "closed", "strict", "ban", "goal", "analogy", 
                        "toward"),
          "memory_v5 with all moves drawn where each was judged bad, and the turn toward a lone "
          "outer sensor tried first on the target")
+register("memory_v7", ("forward", "closed", "strict", "ban", "goal", "analogy", "cases", "untried", "exact", "retreat",
+                       "sighted", "patient", "steady", "brief", "ahead", "revise", "astern", "settle", "spent",
+                       "toward", "fleeting"),
+         "memory_v6 with a rule's move that ends within a few ticks, where two or more sensors see "
+         "the line, not judged: the state was a passage")

@@ -146,6 +146,9 @@ OTHERS = [
     # in its 600 ticks), and all moves drawn where each was judged bad (the second's).
     ("jsm_v1+untried+spent+toward", ConflictPolicy.SPECIFIC, "P1 OR P2 OR P3 OR P4"),
     ("memory_v5+spent+toward", ConflictPolicy.SPECIFIC, "P2"),
+    # A rule's move that ends within a few ticks on a wide line not judged: the case's
+    # knowledge base changes with it in its 600 ticks.
+    ("jsm_v1+fleeting", ConflictPolicy.SPECIFIC, "P1 OR P2 OR P3 OR P4"),
 ]
 
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from firmware_model.knowledge import KnowledgeBase
-from firmware_model.learner import CROSSING_GAP_MS, Learner
+from firmware_model.learner import CROSSING_GAP_MS, FLEETING_MS, Learner
 from firmware_model.variants import features_of
 from protocol import Action, ConflictPolicy, Event, EventKind, FirmwareConfig, FEATURES, Home, Message, Mode, Sign, Source, feature_bits
 from protocol.features import BY_NAME
@@ -620,3 +620,34 @@ def test_toward_turns_toward_a_lone_outer_sensor_first_on_the_target_only() -> N
     # Two sensors, or an inner one alone: F first, as ahead has it.
     for sees in ((True, True, False, False), (False, True, False, False)):
         assert {make(variant, seed=seed, target=soft)[0].draw(sensor_vector(sees)) for seed in range(1, 40)} == {Action.F}
+
+
+def test_fleeting_leaves_a_rules_move_unjudged_that_ended_within_a_few_ticks_on_a_wide_line() -> None:
+    # A rule "sensor 2 sees: F" drives; the line is then lost.  Under a target any sensor
+    # meets, that is rule 3, a (-)example with strict, unless the move ended too soon to
+    # have lost a line that two sensors saw.
+    soft = "P1 OR P2 OR P3 OR P4"
+    lost = adc(0, 0, 0, 0)
+
+    def verdicts(variant: int, sees: tuple[int, int, int, int], lost_at: int, rule: bool = True) -> list[int]:
+        learner, out = make(variant, seed=5, target=soft)
+        if rule:
+            learner.kb.hypotheses(Sign.POS).append(make_word(0b00010000, Action.F))
+        t = 0
+        while t < lost_at:
+            move = learner.on_sensors(t, adc(*sees)).action
+            t += 10
+        learner.on_sensors(t, lost)
+        word = make_word(sensor_vector(tuple(bool(x) for x in sees)), move)  # type: ignore[arg-type]
+        return [e.sign for e in _examples(out) if e.word == word]
+
+    base = on('forward', 'closed', 'strict')
+    fleeting = base | on('fleeting')
+    wide, alone = (0, 1, 1, 0), (0, 1, 0, 0)
+    soon = FLEETING_MS - 30
+    assert verdicts(base, wide, soon) == [Sign.NEG]
+    assert verdicts(fleeting, wide, soon) == []
+    # Held long enough, with one sensor only on the line, or drawn: judged as before.
+    assert verdicts(fleeting, wide, FLEETING_MS + 10) == [Sign.NEG]
+    assert verdicts(fleeting, alone, soon) == [Sign.NEG]
+    assert verdicts(fleeting, wide, soon, rule=False) == [Sign.NEG]
