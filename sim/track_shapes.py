@@ -121,6 +121,14 @@ UNTUNED: dict[str, Callable[[], Track]] = {
     "zigzag90_w20mm": lambda: zigzag(90, 0.020),
 }
 
+#: Tracks to tune on, so that the set above stays blind: sharp corners too, of other
+#: angles and widths (examples/tracks/).  A variant chosen on the built-in tracks alone
+#: gained there and lost on the zigzags above (docs/djsm.md, *What `fleeting` does*).
+TUNING: dict[str, Callable[[], Track]] = {
+    "zigzag30_w22mm": lambda: zigzag(30, 0.022),
+    "zigzag75_w18mm": lambda: zigzag(75, 0.018),
+}
+
 
 def write_untuned_tracks(directory: Path) -> list[Path]:
     """Write the never-tuned tracks' JSON into directory; returns the paths written."""
