@@ -3,9 +3,10 @@
 The shipped files in ``sim/tracks/`` are what the sim loads; these builders only exist so
 the files can be regenerated and checked (a test asserts they still agree).  The
 never-tuned tracks of the results (``UNTUNED``) are drawn here too and shipped in
-``docs/results/tracks/``.  All three
-share the field (2.0 x 1.5 m) and electrical tape (0.02 m wide).  Curves are sampled
-about every centimetre and coordinates rounded to 0.1 mm so the JSON round-trips exactly.
+``docs/results/tracks/``, and the tracks to tune on (``TUNING``) in ``examples/tracks/``.
+The three built-in tracks share the field (2.0 x 1.5 m) and electrical tape (0.02 m
+wide).  Curves are sampled about every centimetre and coordinates rounded to 0.1 mm so
+the JSON round-trips exactly.
 
 The home pose is off the line, inside the loop, heading at 45 degrees towards it, as in
 the paper ("the robot started moving out of the line, got into the line").
@@ -135,6 +136,11 @@ def write_untuned_tracks(directory: Path) -> list[Path]:
     return _write(UNTUNED, directory)
 
 
+def write_tuning_tracks(directory: Path) -> list[Path]:
+    """Write the tracks to tune on's JSON into directory; returns the paths written."""
+    return _write(TUNING, directory)
+
+
 # Keyed in the order of BUILTIN_TRACKS (a test holds the two together).
 BUILDERS: dict[str, Callable[[], Track]] = {"oval": oval, "corners": corners, "sbend": sbend}
 
@@ -157,12 +163,14 @@ if __name__ == "__main__":
     import sys
 
     # `python -m sim.track_shapes` rewrites the built-in tracks; `... --untuned DIR`
-    # writes the never-tuned set into DIR (docs/results/tracks).
-    if sys.argv[1:2] == ["--untuned"] and len(sys.argv) == 3:
-        paths = write_untuned_tracks(Path(sys.argv[2]))
+    # writes the never-tuned set into DIR (docs/results/tracks), `... --tuning DIR` the
+    # tracks to tune on (examples/tracks).
+    sets = {"--untuned": write_untuned_tracks, "--tuning": write_tuning_tracks}
+    if len(sys.argv) == 3 and sys.argv[1] in sets:
+        paths = sets[sys.argv[1]](Path(sys.argv[2]))
     elif len(sys.argv) == 1:
         paths = write_builtin_tracks(Path(__file__).with_name("tracks"))
     else:
-        sys.exit("usage: python -m sim.track_shapes [--untuned DIR]")
+        sys.exit("usage: python -m sim.track_shapes [--untuned DIR | --tuning DIR]")
     for written_path in paths:
         print(written_path.name)
