@@ -140,16 +140,28 @@ def firmware_tick_times(ticks: int, seed: int = 4, native: bool = False) -> list
 
 
 #: The link ceiling's partner: reads a SENSORS-sized frame, answers a DRIVE-sized one,
-#: nothing else (argv: device, bytes in, bytes out).  Opened as the firmware opens its port.
+#: nothing else (argv: device, bytes in, bytes out, spin seconds).  Opened as the firmware
+#: opens its port, and it waits as the firmware's line waits: a short poll, then ``select``.
+#: A partner that slept in a blocking read would pay the scheduler's wake-up on every
+#: round trip that the firmware does not pay, and the loop could beat its "ceiling".
 _ECHO = """
-import os, sys, termios, tty
-fd = os.open(sys.argv[1], os.O_RDWR | os.O_NOCTTY)
+import os, select, sys, termios, time, tty
+fd = os.open(sys.argv[1], os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
 tty.setraw(fd, termios.TCSANOW)
 n_in, reply = int(sys.argv[2]), b"\\x55" * (int(sys.argv[3]) - 1) + b"\\x00"
+spin_s = float(sys.argv[4])
 os.write(fd, b"\\x00")
 got = 0
 while True:
-    data = os.read(fd, 4096)
+    end = time.perf_counter() + spin_s
+    data = b""
+    while True:
+        try:
+            data = os.read(fd, 4096)
+            break
+        except BlockingIOError:
+            if time.perf_counter() >= end:
+                select.select([fd], [], [], 1.0)
     if not data:
         break
     got += len(data)
@@ -157,23 +169,27 @@ while True:
         got -= n_in
         os.write(fd, reply)
 """
+#: Repeats of the link ceiling at the least: each is a few hundred round trips, and the
+#: best of them is the ceiling (a slow stretch of the machine lowers a median, not the best).
+CEILING_REPEATS = 5
 
 
 def pty_ceiling_ticks_per_s(rounds: int, repeats: int) -> float:
     """Round trips per second of a SENSORS-sized frame and a DRIVE-sized reply over a pty
-    between two processes doing nothing else: the most the lockstep loop could reach
-    over this link (the host's side reads with the link's own transport)."""
+    between two processes doing nothing else, both waiting as the lockstep loop's ends
+    wait: the most the lockstep loop could reach over this link (the host's side reads
+    with the link's own transport).  The best of ``repeats`` (CEILING_REPEATS at the least)."""
     n_in = len(encode_message(Sensors(123456, (100, 900, 850, 120)), 7))
     n_out = len(encode_message(Drive(123456, 3, 0, 150, Source.HYPOTHESIS), 7))
     port = PtyPort()
-    child = subprocess.Popen([sys.executable, "-c", _ECHO, port.device, str(n_in), str(n_out)])
+    child = subprocess.Popen([sys.executable, "-c", _ECHO, port.device, str(n_in), str(n_out), str(port.spin_s)])
     frame = b"\x55" * (n_in - 1) + b"\x00"
     rates = []
     try:
         port.timeout = 5.0
         if port.read_available(wait=True) != b"\x00":
             raise FirmwareProcessError("the pty echo process did not start")
-        for _ in range(repeats):
+        for _ in range(max(repeats, CEILING_REPEATS)):
             t0 = time.perf_counter()
             for _ in range(rounds):
                 port.write(frame)
@@ -185,7 +201,7 @@ def pty_ceiling_ticks_per_s(rounds: int, repeats: int) -> float:
         child.kill()
         child.wait()
         port.close()
-    return statistics.median(rates)
+    return max(rates)
 
 
 #: The clock of the ATmega328P board the firmware is built for (the .mmcu section says so to simavr).
