@@ -67,6 +67,9 @@ _GREW_L = 0x20  # the line grew from at most two sensors to three, on the left
 _GREW_R = 0x40  # ... on the right
 #: The seen mask's bits of the inner sensors, 2 and 3 (bit k-1: sensor k).
 _INNER = 0b0110
+#: Variant away: the seen mask's bits of the row's left half (sensors 1, 2) and right half (3, 4).
+LEFT_HALF = 0b0011
+RIGHT_HALF = 0b1100
 
 
 def _popcount(x: int) -> int:
@@ -138,6 +141,7 @@ class Learner:
         self.spent = features.spent
         self.toward = features.toward
         self.fleeting = features.fleeting
+        self.away = features.away
         #: Variant settle: a judgement waiting for the tick after a change of S,
         #: (S held, its move, the S it changed to); None when none waits.
         self.passing: tuple[int, int, int] | None = None
@@ -347,9 +351,24 @@ class Learner:
     def _on_the_way(self, s: int, random_hold: bool) -> bool:
         """Variant ``patient``: a draw that left one off-target state for another is
         still on its way to the target and is not judged yet (variant ``steady``: a
-        rule's move too)."""
+        rule's move too; variant ``away``: not a pivot that lost the line it turned away from)."""
         return (self.patient and (random_hold or self._steady()) and not self.target(s)
-                and not self.target(self.hold_s))
+                and not self.target(self.hold_s) and not self._lost_turning_away(s))
+
+    def _lost_turning_away(self, s: int) -> bool:
+        """Variant ``away``: whether S lost the line while the hold pivoted away from it.
+        A pivot moves the line across the row the other way (R moves it toward sensor 1):
+        held from a state where only sensors of one half saw it, a pivot away from that
+        half pushes it out past the row's edge, and what it finds after is the line met
+        again from the other edge, the robot turned round and heading back."""
+        if not self.away or s & S_MASK != LINE_LOST:
+            return False
+        seen = seen_mask(self.hold_s)
+        if self.hold_action == Action.R:
+            return bool(seen) and not seen & ~LEFT_HALF
+        if self.hold_action == Action.L:
+            return bool(seen) and not seen & ~RIGHT_HALF
+        return False
 
     def _steady(self) -> bool:
         """Variant ``steady``: a rule's move off the target is on its way as a draw is, so

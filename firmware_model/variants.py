@@ -120,6 +120,11 @@ class Features:
     #: width, so the state was one the robot was passing through, and what changed it was
     #: the moves before.  Draws are judged as before.
     fleeting: bool = False
+    #: With ``patient``: a pivot away from a line seen on one half of the row only (R with
+    #: sensors 1 and 2 alone seeing, L with 3 and 4) is judged when it loses the line, not
+    #: held through the lost state: the line went out past that edge, and the pivot can
+    #: meet it again only from the other edge, turned round.
+    away: bool = False
 
 
 FORWARD_MOVES = (Action.F, Action.L, Action.R)
@@ -164,4 +169,5 @@ def features_of(bits: int) -> Features:
         spent=_on(bits, "spent"),
         toward=_on(bits, "toward"),
         fleeting=_on(bits, "fleeting"),
+        away=_on(bits, "away"),
     )

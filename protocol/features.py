@@ -83,6 +83,8 @@ FEATURES: tuple[FeatureBit, ...] = (
                              "the untried moves drawn", ("untried",)),
     FeatureBit(30, "fleeting", "a rule's move that ends within a few ticks where two or more sensors see "
                                "the line is not judged: it had no time to lose a line that wide"),
+    FeatureBit(31, "away", "a pivot away from a line seen on one half of the row only is judged when it "
+                           "loses the line, not held until it finds it again", ("patient",)),
 )
 
 #: The memory pairs a variant's state carries, in word order (pair 1 first).

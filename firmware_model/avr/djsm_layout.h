@@ -188,7 +188,8 @@
 #define FEAT_SPENT                   (1UL << 28)  /* every move of a state judged bad there (a (-)example or hypothesis): all are drawn, as when every move is invalid */
 #define FEAT_TOWARD                  (1UL << 29)  /* on the target, the turn toward an outer sensor seeing alone is the first of the untried moves drawn */
 #define FEAT_FLEETING                (1UL << 30)  /* a rule's move that ends within a few ticks where two or more sensors see the line is not judged: it had no time to lose a line that wide */
-#define FEAT_KNOWN_MASK              0x7FFFFFFFUL
+#define FEAT_AWAY                    (1UL << 31)  /* a pivot away from a line seen on one half of the row only is judged when it loses the line, not held until it finds it again */
+#define FEAT_KNOWN_MASK              0xFFFFFFFFUL
 /* {switch, any of these}: one row per need of a switch ("a|b": either will do);
  * an image with a switch and none of the switches of one of its rows is refused. */
 #define FEATURE_NEEDS_TABLE \
@@ -205,9 +206,10 @@
     {FEAT_ASTERN, 0x00002000UL}, \
     {FEAT_ASTERN, 0x00000002UL}, \
     {FEAT_CENTRAL, 0x00800000UL}, \
-    {FEAT_TOWARD, 0x00002000UL} \
+    {FEAT_TOWARD, 0x00002000UL}, \
+    {FEAT_AWAY, 0x00000100UL} \
 
-#define FEATURE_NEEDS_COUNT          14
+#define FEATURE_NEEDS_COUNT          15
 
 /* --- DJSM runtime constants (firmware_model/learner.py, rng.py) --- */
 #define CROSSING_GAP_MS              100

@@ -34,6 +34,8 @@ static struct {
 
 #define LINE_LOST   0xAA       /* every sensor "does not see": 10 10 10 10 */
 #define INNER_SENSORS 0x06     /* seen-mask bits of sensors 2 and 3 (bit k-1: sensor k) */
+#define LEFT_HALF   0x03       /* variant away: seen-mask bits of sensors 1 and 2 */
+#define RIGHT_HALF  0x0C       /* ... of sensors 3 and 4 */
 #define STATE_MASK  0x0FFF     /* a word's state: 8 sensor bits, then 2 memory pairs */
 #define SEEN_BITS   0x0F
 #define SIDE_HELD   0x10
@@ -548,11 +550,28 @@ static uint16_t brief(void)
     return on(FEAT_BRIEF) ? (uint16_t)(st.cfg->timeout_ms / 2) : st.cfg->timeout_ms;
 }
 
+/* Variant away: whether S lost the line while the hold pivoted away from it (R from a
+ * state where only sensors 1 and 2 saw it, L from one of 3 and 4 only): the line went
+ * out past that edge, and the pivot meets it again only from the other, turned round. */
+static bool lost_turning_away(uint16_t s)
+{
+    uint8_t seen = seen_mask((uint8_t)st.hold_s);
+    if (!on(FEAT_AWAY) || (uint8_t)s != LINE_LOST || !seen)
+        return false;
+    if (st.hold_action == ACT_R)
+        return !(seen & (uint8_t)~LEFT_HALF);
+    if (st.hold_action == ACT_L)
+        return !(seen & (uint8_t)~RIGHT_HALF);
+    return false;
+}
+
 /* Variant patient: a draw that left one off-target state for another is still on its
- * way (variant steady: a rule's move too). */
+ * way (variant steady: a rule's move too; variant away: not a pivot that lost the line
+ * it turned away from). */
 static bool on_the_way(uint16_t s, bool random_hold)
 {
-    return on(FEAT_PATIENT) && (random_hold || steady()) && !target(s) && !target((uint16_t)st.hold_s);
+    return on(FEAT_PATIENT) && (random_hold || steady()) && !target(s) && !target((uint16_t)st.hold_s)
+        && !lost_turning_away(s);
 }
 
 /* Variant fleeting: whether the rule's move held in hold_s ended too soon to be

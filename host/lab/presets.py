@@ -226,3 +226,8 @@ register("memory_v7", ("forward", "closed", "strict", "ban", "goal", "analogy", 
                        "toward", "fleeting"),
          "memory_v6 with a rule's move that ends within a few ticks, where two or more sensors see "
          "the line, not judged: the state was a passage")
+register("memory_v8", ("forward", "closed", "strict", "ban", "goal", "analogy", "cases", "untried", "exact", "retreat",
+                       "sighted", "patient", "steady", "brief", "ahead", "revise", "astern", "settle", "spent",
+                       "toward", "away"),
+         "memory_v6 with a pivot away from a line seen on one half of the row judged when it loses "
+         "the line: what it finds after is the line met again turned round")

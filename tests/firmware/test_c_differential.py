@@ -149,6 +149,9 @@ OTHERS = [
     # A rule's move that ends within a few ticks on a wide line not judged: the case's
     # knowledge base changes with it in its 600 ticks.
     ("jsm_v1+fleeting", ConflictPolicy.SPECIFIC, "P1 OR P2 OR P3 OR P4"),
+    # A pivot away from a line on one half of the row judged when it loses the line: the
+    # case's DRIVE frames change with it in its 600 ticks.
+    ("jsm_v1+patient+steady+away", ConflictPolicy.SPECIFIC, "P4"),
 ]
 
 

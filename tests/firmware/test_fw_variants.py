@@ -651,3 +651,31 @@ def test_fleeting_leaves_a_rules_move_unjudged_that_ended_within_a_few_ticks_on_
     assert verdicts(fleeting, wide, FLEETING_MS + 10) == [Sign.NEG]
     assert verdicts(fleeting, alone, soon) == [Sign.NEG]
     assert verdicts(fleeting, wide, soon, rule=False) == [Sign.NEG]
+
+
+def test_away_judges_a_pivot_that_lost_the_line_it_turned_away_from_at_the_loss() -> None:
+    # Under P4 a rule pivots in a state off the target, the line is lost, and then it is
+    # met again at the row's right end, on the target.  Held patiently that is rule 2, a
+    # (+)example; a pivot away from a line seen on one half only met it again turned
+    # round, so with away it is judged at the loss: rule 1, a (-)example.
+    lost, found = (0, 0, 0, 0), (0, 0, 1, 1)
+
+    def verdicts(variant: int, sees: tuple[int, int, int, int], move: int) -> list[tuple[int, int]]:
+        learner, out = make(variant, seed=5, target="P4")
+        s = sensor_vector(tuple(bool(x) for x in sees))  # type: ignore[arg-type]
+        learner.kb.hypotheses(Sign.POS).append(make_word(s, move))
+        t = 0
+        for frame in (sees,) * 3 + (lost,) * 20 + (found,) * 2:
+            learner.on_sensors(t, adc(*frame))
+            t += 10
+        return [(e.sign, e.rule) for e in _examples(out) if e.word == make_word(s, move)]
+
+    base = on('forward', 'closed', 'strict', 'patient', 'steady')
+    away = base | on('away')
+    for sees, move in (((1, 0, 0, 0), Action.R), ((1, 1, 0, 0), Action.R), ((0, 1, 0, 0), Action.R)):
+        assert verdicts(base, sees, move) == [(Sign.POS, 2)]
+        assert verdicts(away, sees, move) == [(Sign.NEG, 1)]
+    # Toward the line's half, with the line on both halves, or not a pivot: held as before.
+    for sees, move in (((1, 0, 0, 0), Action.L), ((0, 1, 1, 0), Action.R), ((0, 1, 1, 0), Action.L),
+                       ((1, 1, 0, 0), Action.F)):
+        assert verdicts(away, sees, move) == [(Sign.POS, 2)], (sees, move)

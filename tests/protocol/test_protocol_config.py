@@ -229,7 +229,9 @@ def test_wrong_image_size_is_bad_image(size):
 OUT_OF_RANGE = [
     # (name, offset, struct format, value, text the message must name)
     ("boot_mode 4", 7, "<B", 4, "boot_mode"),
-    ("feature bit 31", 8, "<I", 1 << 31, "features"),
+    # Every bit of the field is a switch now (away took bit 31): an image refuses a switch
+    # without one it needs, and a config a value over 32 bits (BAD_CONFIGS).
+    ("away without patient", 8, "<I", 1 << 31, "patient"),
     ("hold without crossing", 8, "<I", 1 << 17 | 1 << 10, "crossing"),
     ("conflict 4", 12, "<B", 4, "conflict"),
     ("target_table", 13, "<H", 0x1234, "target_table"),
@@ -292,7 +294,7 @@ def test_patch_back_to_valid_is_accepted():
 
 BAD_CONFIGS = [
     ("boot_mode", dict(boot_mode=4)),
-    ("features", dict(features=1 << 31)),
+    ("features", dict(features=1 << 32)),
     ("needs", dict(features=1 << 7)),
     ("conflict", dict(conflict=-1)),
     ("target", dict(target="P1 XOR P2")),
