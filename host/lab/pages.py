@@ -10,7 +10,7 @@ from __future__ import annotations
 import collections
 import json
 import statistics
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -259,7 +259,79 @@ def readme_learning(plan: Plan, runs: dict[str, list[dict[str, Any]]]) -> str:
         lines.append(f"* On the tracks and targets the project was never tuned on, "
                      f"`{canonical(plan.recommended)}` is good in {spread} of runs ({len(gen)} target and track "
                      f"pairs, {sum(g['runs'] for g in gen)} runs).")
+    goals = learning_goals(plan, runs)
+    if goals:
+        lines += ["", f"The learning goals, for `{canonical(plan.recommended)}` (default); where a goal is for each "
+                  "cell, the worst cell is measured:", "",
+                  table([(g, b, m, "yes" if ok else "**no**") for g, b, m, ok in goals],
+                        ("goal", "bound", "measured", "met"))]
     return "\n".join(lines)
+
+
+#: The learning goals the README's block holds the default to (what "learned" must show).
+GOOD_AT_LEAST = 0.95
+RULE_SHARE_AT_LEAST = 0.98
+LAP_RATIO_AT_MOST = 1.3
+COMPLETE_AT_LEAST = 0.90
+NEW_GOOD_AT_LEAST = 0.90
+TEACHER_LAP_RATIO_AT_MOST = 1.1
+
+
+def learning_goals(plan: Plan, runs: dict[str, list[dict[str, Any]]]) -> list[tuple[str, str, str, bool]]:
+    """(goal, bound, measured, met) for the recommended preset: each built-in cell must
+    meet a per-cell goal, so the worst cell is what is measured, named beside it."""
+    rec = canonical(plan.recommended)
+    tracks = {RunSpec(track=tr).load_track().name for tr in plan.tracks}
+
+    def cells(study: str, keep: Callable[[str, str], bool] = lambda t, tr: True
+              ) -> dict[tuple[str, ...], dict[str, Any]]:
+        mine = [r for r in runs.get(study, []) if r["variant"] == rec]
+        return {k: study_summary(v) for k, v in group(mine, "target", "track").items() if keep(*k)}
+
+    def worst(summaries: dict[tuple[str, ...], dict[str, Any]], key: str, high: bool, fmt: str) -> tuple[str, float]:
+        (t, tr), s = (max if high else min)(summaries.items(), key=lambda kv: kv[1][key])
+        return f"{fmt.format(s[key])} ({t}, {tr})", s[key]
+
+    goals: list[tuple[str, str, str, bool]] = []
+    control = [r for r in runs.get("recommended control", []) if r["variant"] == rec]
+    bad_control = sum(r["result"] == "good" for r in control)
+    goals.append((f"untrained control (training cut to {CONTROL_TRAIN_S} s) good", "0 runs",
+                  f"{bad_control} of {len(control)}", bad_control == 0))
+    main = cells("recommended")
+    if main:
+        text, value = worst(main, "good_rate", False, "{:.0%}")
+        goals.append(("good, each built-in track and target", f"at least {GOOD_AT_LEAST:.0%}", text,
+                      value >= GOOD_AT_LEAST))
+        text, value = worst(main, "rule_share_median", False, "{:.3f}")
+        goals.append(("median rule share, each of them", f"at least {RULE_SHARE_AT_LEAST}", text,
+                      value >= RULE_SHARE_AT_LEAST))
+        text, value = worst(main, "lap_time_ratio_median", True, "{:.2f}")
+        goals.append(("median two-lap time / teacher's, each of them", f"at most {LAP_RATIO_AT_MOST}", text,
+                      value <= LAP_RATIO_AT_MOST))
+        done = sum(s["within_two_laps"] for s in main.values())
+        total = sum(s["runs"] for s in main.values())
+        goals.append(("training complete within two laps, of all those runs", f"at least {COMPLETE_AT_LEAST:.0%}",
+                      f"{done} of {total} ({done / total:.0%})", done >= COMPLETE_AT_LEAST * total))
+    new = cells("generalisation", lambda t, tr: not (t in PAPER_TARGETS and tr in tracks))
+    if new:
+        text, value = worst(new, "good_rate", False, "{:.0%}")
+        good = sum(s["good"] for s in new.values())
+        total = sum(s["runs"] for s in new.values())
+        goals.append(("good, each track and target never tuned on", f"at least {NEW_GOOD_AT_LEAST:.0%}",
+                      f"{text}; {good} of {total} in all", value >= NEW_GOOD_AT_LEAST))
+    taught = cells("teacher")
+    if taught:
+        text, value = worst(taught, "good_rate", False, "{:.0%}")
+        goals.append(("teacher mode: good, each built-in track", f"at least {GOOD_AT_LEAST:.0%}", text,
+                      value >= GOOD_AT_LEAST))
+        text, value = worst(taught, "lap_time_ratio_median", True, "{:.2f}")
+        goals.append(("teacher mode: median two-lap time / teacher's", f"at most {TEACHER_LAP_RATIO_AT_MOST}",
+                      text, value <= TEACHER_LAP_RATIO_AT_MOST))
+        probed = [r["teacher_match"] for r in runs["teacher"] if r["variant"] == rec and "teacher_match" in r]
+        same = sum(m.get("same_met", -1) == m.get("met") for m in probed)
+        goals.append(("teacher mode: moves as the teacher in every state it met", "every run",
+                      f"{same} of {len(probed)} runs", bool(probed) and same == len(probed)))
+    return goals
 
 
 #: The run the README shows as what ``djsm run --seed N`` prints (the default target and track).
