@@ -58,7 +58,8 @@ def test_readme_learning_block_is_the_output_of_djsm_results(page_store: RunStor
     studies = plan.studies()
     runs = {name: run_study(studies[name], store, 1, lambda _: None, run=False)
             for name in ("reproduction", "recommended", "earlier", "reflex", "generalisation",
-                         "reproduction control", "recommended control", "earlier control", "reflex control")}
+                         "reproduction control", "recommended control", "earlier control", "reflex control",
+                         "teacher")}
     assert block == readme_learning(plan, runs), "README is out of step with docs/results: run djsm results --readme"
 
 
