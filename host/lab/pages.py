@@ -288,45 +288,44 @@ def learning_goals(plan: Plan, runs: dict[str, list[dict[str, Any]]]) -> list[tu
         mine = [r for r in runs.get(study, []) if r["variant"] == rec]
         return {k: study_summary(v) for k, v in group(mine, "target", "track").items() if keep(*k)}
 
-    def worst(summaries: dict[tuple[str, ...], dict[str, Any]], key: str, high: bool, fmt: str) -> tuple[str, float]:
-        (t, tr), s = (max if high else min)(summaries.items(), key=lambda kv: kv[1][key])
-        return f"{fmt.format(s[key])} ({t}, {tr})", s[key]
-
     goals: list[tuple[str, str, str, bool]] = []
+
+    def per_cell(goal: str, summaries: dict[tuple[str, ...], dict[str, Any]], key: str, bound: float,
+                 at_most: bool, fmt: str, extra: str = "") -> None:
+        """A goal each cell must meet, measured on its worst cell, which is named."""
+        (t, tr), s = (max if at_most else min)(summaries.items(), key=lambda kv: kv[1][key])
+        value = s[key]
+        shown = fmt.format(bound) if "%" in fmt else f"{bound:g}"
+        said = f"at most {shown}" if at_most else f"at least {shown}"
+        goals.append((goal, said, f"{fmt.format(value)} ({t}, {tr}){extra}",
+                      value <= bound if at_most else value >= bound))
+
     control = [r for r in runs.get("recommended control", []) if r["variant"] == rec]
     bad_control = sum(r["result"] == "good" for r in control)
     goals.append((f"untrained control (training cut to {CONTROL_TRAIN_S} s) good", "0 runs",
                   f"{bad_control} of {len(control)}", bad_control == 0))
     main = cells("recommended")
     if main:
-        text, value = worst(main, "good_rate", False, "{:.0%}")
-        goals.append(("good, each built-in track and target", f"at least {GOOD_AT_LEAST:.0%}", text,
-                      value >= GOOD_AT_LEAST))
-        text, value = worst(main, "rule_share_median", False, "{:.3f}")
-        goals.append(("median rule share, each of them", f"at least {RULE_SHARE_AT_LEAST}", text,
-                      value >= RULE_SHARE_AT_LEAST))
-        text, value = worst(main, "lap_time_ratio_median", True, "{:.2f}")
-        goals.append(("median two-lap time / teacher's, each of them", f"at most {LAP_RATIO_AT_MOST}", text,
-                      value <= LAP_RATIO_AT_MOST))
+        per_cell("good, each built-in track and target", main, "good_rate", GOOD_AT_LEAST, False, "{:.0%}")
+        per_cell("median rule share, each of them", main, "rule_share_median", RULE_SHARE_AT_LEAST, False,
+                 "{:.3f}")
+        per_cell("median two-lap time / teacher's, each of them", main, "lap_time_ratio_median",
+                 LAP_RATIO_AT_MOST, True, "{:.2f}")
         done = sum(s["within_two_laps"] for s in main.values())
         total = sum(s["runs"] for s in main.values())
         goals.append(("training complete within two laps, of all those runs", f"at least {COMPLETE_AT_LEAST:.0%}",
                       f"{done} of {total} ({done / total:.0%})", done >= COMPLETE_AT_LEAST * total))
     new = cells("generalisation", lambda t, tr: not (t in PAPER_TARGETS and tr in tracks))
     if new:
-        text, value = worst(new, "good_rate", False, "{:.0%}")
         good = sum(s["good"] for s in new.values())
         total = sum(s["runs"] for s in new.values())
-        goals.append(("good, each track and target never tuned on", f"at least {NEW_GOOD_AT_LEAST:.0%}",
-                      f"{text}; {good} of {total} in all", value >= NEW_GOOD_AT_LEAST))
+        per_cell("good, each track and target never tuned on", new, "good_rate", NEW_GOOD_AT_LEAST, False,
+                 "{:.0%}", f"; {good} of {total} in all")
     taught = cells("teacher")
     if taught:
-        text, value = worst(taught, "good_rate", False, "{:.0%}")
-        goals.append(("teacher mode: good, each built-in track", f"at least {GOOD_AT_LEAST:.0%}", text,
-                      value >= GOOD_AT_LEAST))
-        text, value = worst(taught, "lap_time_ratio_median", True, "{:.2f}")
-        goals.append(("teacher mode: median two-lap time / teacher's", f"at most {TEACHER_LAP_RATIO_AT_MOST}",
-                      text, value <= TEACHER_LAP_RATIO_AT_MOST))
+        per_cell("teacher mode: good, each built-in track", taught, "good_rate", GOOD_AT_LEAST, False, "{:.0%}")
+        per_cell("teacher mode: median two-lap time / teacher's", taught, "lap_time_ratio_median",
+                 TEACHER_LAP_RATIO_AT_MOST, True, "{:.2f}")
         probed = [r["teacher_match"] for r in runs["teacher"] if r["variant"] == rec and "teacher_match" in r]
         same = sum(m.get("same_met", -1) == m.get("met") for m in probed)
         goals.append(("teacher mode: moves as the teacher in every state it met", "every run",
