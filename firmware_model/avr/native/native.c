@@ -4,8 +4,11 @@
  * same files; what is the part's is replaced here:
  *   - the UART: bytes come in through djsm_feed() and replies go to a linear buffer
  *     the host drains after each call (no ring to overrun, as the model's);
- *   - the EEPROM: the flash file's 1024 bytes in memory, each write also written
- *     through to the file at once, as the model's pwrite;
+ *   - the EEPROM: the flash file's 1024 bytes in memory; what a write sequence changed
+ *     goes to the file in one pwrite when the firmware next starts to send, or the
+ *     host's call ends, as the simavr host program saves the EEPROM when the part starts
+ *     to send: a sequence lands whole, as each of the model's writes, and a process
+ *     killed within one (the KB copy's header, words and CRC) leaves the file as it was;
  *   - the watchdog reset after CFG_COMMIT: unwinds to the host's call, which loads a
  *     fresh copy of this library (RAM as the part's reset leaves it) and hands it the
  *     .noinit counters (djsm_noinit_get/set);
@@ -41,6 +44,17 @@ static int flash_fd = -1;
 static uint8_t tx_buffer[TX_BUFFER];
 static uint32_t tx_len;
 static jmp_buf reset_jump;
+/* The bytes of eeprom[] written since the file was last written: [dirty_lo, dirty_hi). */
+static uint16_t dirty_lo = EEPROM_SIZE, dirty_hi;
+
+/* The write sequence so far to the flash file, in one pwrite. */
+static void save_eeprom(void)
+{
+    if (dirty_hi > dirty_lo && flash_fd >= 0)
+        (void)!pwrite(flash_fd, eeprom + dirty_lo, dirty_hi - dirty_lo, dirty_lo);
+    dirty_lo = EEPROM_SIZE;
+    dirty_hi = 0;
+}
 
 /* --- the UART ---------------------------------------------------------------------- */
 
@@ -50,6 +64,7 @@ uint8_t uart_getc(void) { return 0; }
 
 bool uart_reserve(uint16_t n)
 {
+    save_eeprom();  /* the firmware starts to send: what it wrote before is whole */
     if (n > MM_UART_TX_RING) {
         uart_tx_overflow++;
         return false;
@@ -59,9 +74,9 @@ bool uart_reserve(uint16_t n)
 
 void uart_put_at(uint16_t i, uint8_t b) { tx_buffer[tx_len + i] = b; }
 void uart_publish(uint16_t n) { tx_len += n; }
-void uart_flush(void) {}
+void uart_flush(void) { save_eeprom(); }
 
-/* --- the EEPROM, written through to the flash file ---------------------------------- */
+/* --- the EEPROM, saved to the flash file a write sequence at a time ------------------ */
 
 static void write_through(uint16_t at, const void *src, size_t n)
 {
@@ -70,8 +85,10 @@ static void write_through(uint16_t at, const void *src, size_t n)
     if (memcmp(eeprom + at, src, n) == 0)
         return;  /* an update writes only what changes */
     memcpy(eeprom + at, src, n);
-    if (flash_fd >= 0)
-        (void)!pwrite(flash_fd, eeprom + at, n, at);
+    if (at < dirty_lo)
+        dirty_lo = at;
+    if (at + n > dirty_hi)
+        dirty_hi = (uint16_t)(at + n);
 }
 
 static uint16_t at_of(const void *addr) { return (uint16_t)(uintptr_t)addr; }
@@ -118,6 +135,7 @@ void eeprom_update_dword(uint32_t *addr, uint32_t value)
 
 void native_watchdog_reset(void)
 {
+    save_eeprom();
     longjmp(reset_jump, 1);
 }
 
@@ -153,6 +171,7 @@ int djsm_open(const char *path)
 
 void djsm_close(void)
 {
+    save_eeprom();
     if (flash_fd >= 0)
         close(flash_fd);
     flash_fd = -1;
@@ -162,6 +181,7 @@ void djsm_close(void)
 void djsm_start(int warm, int flags)
 {
     board_start(warm != 0, (uint8_t)flags);
+    save_eeprom();
 }
 
 /* Feed up to FEED_MAX bytes from the line; the replies replace what the TX buffer held.
@@ -184,6 +204,7 @@ int djsm_feed(const uint8_t *data, int n)
     for (; i < n; i++)
         if (decoder_feed(data[i], &frame))
             board_dispatch(&frame);
+    save_eeprom();
     taken = n;
     return (int)tx_len;
 }
