@@ -68,8 +68,8 @@ _GREW_R = 0x40  # ... on the right
 #: The seen mask's bits of the inner sensors, 2 and 3 (bit k-1: sensor k).
 _INNER = 0b0110
 #: Variant away: the seen mask's bits of the row's left half (sensors 1, 2) and right half (3, 4).
-LEFT_HALF = 0b0011
-RIGHT_HALF = 0b1100
+_LEFT_HALF = 0b0011
+_RIGHT_HALF = 0b1100
 
 
 def _popcount(x: int) -> int:
@@ -364,11 +364,8 @@ class Learner:
         if not self.away or s & S_MASK != LINE_LOST:
             return False
         seen = seen_mask(self.hold_s)
-        if self.hold_action == Action.R:
-            return bool(seen) and not seen & ~LEFT_HALF
-        if self.hold_action == Action.L:
-            return bool(seen) and not seen & ~RIGHT_HALF
-        return False
+        half = _LEFT_HALF if self.hold_action == Action.R else _RIGHT_HALF if self.hold_action == Action.L else 0
+        return bool(half and seen) and not seen & ~half
 
     def _steady(self) -> bool:
         """Variant ``steady``: a rule's move off the target is on its way as a draw is, so

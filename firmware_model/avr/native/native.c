@@ -78,7 +78,7 @@ void uart_flush(void) { save_eeprom(); }
 
 /* --- the EEPROM, saved to the flash file a write sequence at a time ------------------ */
 
-static void write_through(uint16_t at, const void *src, size_t n)
+static void write_eeprom(uint16_t at, const void *src, size_t n)
 {
     if (at + n > EEPROM_SIZE)
         return;
@@ -117,18 +117,18 @@ void eeprom_read_block(void *dst, const void *addr, size_t n)
         ((uint8_t *)dst)[i] = eeprom[(at + i) % EEPROM_SIZE];
 }
 
-void eeprom_update_block(const void *src, void *addr, size_t n) { write_through(at_of(addr), src, n); }
+void eeprom_update_block(const void *src, void *addr, size_t n) { write_eeprom(at_of(addr), src, n); }
 
 void eeprom_update_word(uint16_t *addr, uint16_t value)
 {
     uint8_t b[2] = {(uint8_t)value, (uint8_t)(value >> 8)};
-    write_through(at_of(addr), b, 2);
+    write_eeprom(at_of(addr), b, 2);
 }
 
 void eeprom_update_dword(uint32_t *addr, uint32_t value)
 {
     uint8_t b[4] = {(uint8_t)value, (uint8_t)(value >> 8), (uint8_t)(value >> 16), (uint8_t)(value >> 24)};
-    write_through(at_of(addr), b, 4);
+    write_eeprom(at_of(addr), b, 4);
 }
 
 /* --- the watchdog ------------------------------------------------------------------- */
