@@ -67,7 +67,7 @@ _GREW_L = 0x20  # the line grew from at most two sensors to three, on the left
 _GREW_R = 0x40  # ... on the right
 #: The seen mask's bits of the inner sensors, 2 and 3 (bit k-1: sensor k).
 _INNER = 0b0110
-#: Variant away: the seen mask's bits of the row's left half (sensors 1, 2) and right half (3, 4).
+#: Variants away and inward: the seen mask's bits of the row's left half (sensors 1, 2) and right half (3, 4).
 _LEFT_HALF = 0b0011
 _RIGHT_HALF = 0b1100
 
@@ -142,6 +142,7 @@ class Learner:
         self.toward = features.toward
         self.fleeting = features.fleeting
         self.away = features.away
+        self.inward = features.inward
         #: Variant settle: a judgement waiting for the tick after a change of S,
         #: (S held, its move, the S it changed to); None when none waits.
         self.passing: tuple[int, int, int] | None = None
@@ -632,9 +633,24 @@ class Learner:
         t0, t1 = self.target(s0), self.target(s1)
         if not t0:
             rule, sign = (2, Sign.POS) if t1 else (1, Sign.NEG)
+        elif t1:
+            rule, sign = 4, Sign.POS
         else:
-            rule, sign = (4, Sign.POS) if t1 else (3, Sign.NEG if self.strict else Sign.POS)
+            bad = self.strict and not self._turning_inward(action, s1)
+            rule, sign = 3, Sign.NEG if bad else Sign.POS
         self._store(sign, make_word(s0, action), rule, t_ms)
+
+    def _turning_inward(self, action: int, s1: int) -> bool:
+        """Variant ``inward``: whether a pivot left the target for a state where only the
+        half of the row it turns to sees the line (L: sensors 1 and 2, R: 3 and 4).  On a
+        straight a pivot moves the line across the row the other way (L toward sensor 4);
+        one that leaves it on its own side met a line turning that way, a corner's vertex,
+        and follows it."""
+        if not self.inward:
+            return False
+        seen = seen_mask(s1)
+        half = _LEFT_HALF if action == Action.L else _RIGHT_HALF if action == Action.R else 0
+        return bool(half and seen) and not seen & ~half
 
     def _rule5(self, t_ms: int) -> Drive:
         self._store(Sign.NEG, make_word(self.hold_s, self.hold_action), 5, t_ms)

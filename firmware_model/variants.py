@@ -125,6 +125,11 @@ class Features:
     #: held through the lost state: the line went out past that edge, and the pivot can
     #: meet it again only from the other edge, turned round.
     away: bool = False
+    #: With ``strict``: a pivot from the target to a state where the line is seen on the
+    #: half it turns to only (L: sensors 1 and 2, R: 3 and 4) is rule 3's (+)example, not
+    #: its (-): a pivot moves the line the other way across the row on a straight, so one
+    #: that leaves it on its own side met a line turning that way, at a corner's vertex.
+    inward: bool = False
 
 
 FORWARD_MOVES = (Action.F, Action.L, Action.R)
@@ -170,4 +175,5 @@ def features_of(bits: int) -> Features:
         toward=_on(bits, "toward"),
         fleeting=_on(bits, "fleeting"),
         away=_on(bits, "away"),
+        inward=_on(bits, "inward"),
     )

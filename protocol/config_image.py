@@ -1,29 +1,30 @@
 """The firmware config and its binary image, the bytes that CFG_* uploads.
 
-Image layout (construct, little-endian), version 2 (version 1 had a variant number
-where the feature bits are; it is refused, and ``djsm flash`` writes a version 2):
+Image layout (construct, little-endian), version 3.  Each older version is refused,
+and ``djsm flash`` writes a version 3: version 1 had a variant number where the feature
+bits are, version 2 a 32-bit feature field, full once ``away`` took bit 31.
 
 =======  ====  ==================  ==============================================
 offset   size  field               meaning, unit, range
 =======  ====  ==================  ==============================================
 0        4     magic               b"DJCF"
-4        1     version             2
+4        1     version             3
 5        2     length              whole image in bytes, CRC included
 7        1     boot_mode           mode after boot, 0..3 (:class:`Mode`)
-8        4     features            DJSM feature switches, one bit each
+8        8     features            DJSM feature switches, one bit each
                                    (:mod:`protocol.features`); 0 = the paper's method
-12       1     conflict            conflict policy (:class:`ConflictPolicy`)
-13       2     target_table        T(S) truth table, bit m = T(seen-mask m)
-15       40    target_text         the expression, ASCII, NUL padded
-55       4     seed                RNG seed (xorshift32; 0 is replaced by a constant)
-59       2     timeout_ms          hold timeout of rule 5, ms, 50..60000
-61       1     control_period_ms   control period, ms, 1..100
-62       2     telemetry_period_ms period of unasked TELEMETRY, ms, 0 (off)..60000
-64       8     threshold_on[4]     ADC above which sensor k starts seeing, 0..1023
-72       8     threshold_off[4]    ADC below which it stops seeing, <= threshold_on
-80       16    pwm[4]              (left, right) i16 per move F, B, L, R, -255..255
-96       8     capacity[4]         table sizes: P(+), P(-) examples; (+), (-) hyps
-104      4     crc32               zlib CRC-32 of bytes 0..103
+16       1     conflict            conflict policy (:class:`ConflictPolicy`)
+17       2     target_table        T(S) truth table, bit m = T(seen-mask m)
+19       40    target_text         the expression, ASCII, NUL padded
+59       4     seed                RNG seed (xorshift32; 0 is replaced by a constant)
+63       2     timeout_ms          hold timeout of rule 5, ms, 50..60000
+65       1     control_period_ms   control period, ms, 1..100
+66       2     telemetry_period_ms period of unasked TELEMETRY, ms, 0 (off)..60000
+68       8     threshold_on[4]     ADC above which sensor k starts seeing, 0..1023
+76       8     threshold_off[4]    ADC below which it stops seeing, <= threshold_on
+84       16    pwm[4]              (left, right) i16 per move F, B, L, R, -255..255
+100      8     capacity[4]         table sizes: P(+), P(-) examples; (+), (-) hyps
+108      4     crc32               zlib CRC-32 of bytes 0..107
 =======  ====  ==================  ==============================================
 """
 
@@ -42,13 +43,15 @@ from .limits import ADC_MAX, PWM_MAX
 from .target import compile_target, normalise
 
 CONFIG_MAGIC = b"DJCF"
-CONFIG_VERSION = 2
+CONFIG_VERSION = 3
+#: What each refused older version was, for the error that asks to flash again.
+_OLD_VERSIONS = {1: "a variant number where the feature bits are", 2: "a 32-bit feature field"}
 TARGET_TEXT_SIZE = 40
 MAX_CAPACITY = 1024
 
 _Fields = cs.Struct(
     "boot_mode" / cs.Int8ul,
-    "features" / cs.Int32ul,
+    "features" / cs.Int64ul,
     "conflict" / cs.Int8ul,
     "target_table" / cs.Int16ul,
     "target_text" / cs.PaddedString(TARGET_TEXT_SIZE, "ascii"),
@@ -174,8 +177,10 @@ class FirmwareConfig:
                 f"config image magic {header.magic!r}; expected {CONFIG_MAGIC!r}", NackCode.BAD_IMAGE
             )
         if header.version != CONFIG_VERSION:
+            was = _OLD_VERSIONS.get(header.version)
             raise ConfigImageError(
-                f"config image version {header.version}; this firmware reads version {CONFIG_VERSION}",
+                f"config image version {header.version}; this firmware reads version {CONFIG_VERSION}"
+                + (f" (version {header.version} had {was}: flash the config again)" if was else ""),
                 NackCode.BAD_IMAGE,
             )
         if header.length != IMAGE_SIZE or len(image) != IMAGE_SIZE:

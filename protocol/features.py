@@ -1,6 +1,6 @@
 """The feature switches of the config image: which ideas the DJSM runtime switches on.
 
-The image carries a 32-bit field, one bit a switch (DESIGN sections 4 and 6); the
+The image carries a 64-bit field, one bit a switch (DESIGN sections 4 and 6); the
 firmware reads switches and knows no names of variants.  ``FEATURES`` below is the one
 table of the bits (bit, name, the switches it needs, what it changes) and
 ``djsm variants`` prints it; presets, named sets of switches, live on the host.
@@ -85,6 +85,8 @@ FEATURES: tuple[FeatureBit, ...] = (
                                "the line is not judged: it had no time to lose a line that wide"),
     FeatureBit(31, "away", "a pivot away from a line seen on one half of the row only is judged when it "
                            "loses the line, not held until it finds it again", ("patient",)),
+    FeatureBit(32, "inward", "a pivot that leaves the target with the line on the half it turns to only is "
+                             "a (+)example: the line turned that way and the pivot follows it", ("strict",)),
 )
 
 #: The memory pairs a variant's state carries, in word order (pair 1 first).
@@ -117,7 +119,7 @@ def check_features(bits: int) -> None:
     """ConfigImageError(BAD_IMAGE) for a bit no switch has, or a switch without one it needs."""
     if not isinstance(bits, int) or bits < 0 or bits & ~KNOWN_MASK:
         raise ConfigImageError(
-            f"features=0x{bits:08X} sets a bit no switch has; known bits 0x{KNOWN_MASK:08X}"
+            f"features=0x{bits:016X} sets a bit no switch has; known bits 0x{KNOWN_MASK:016X}"
             if isinstance(bits, int) and bits >= 0 else f"features={bits!r} is not a bit field",
             NackCode.BAD_IMAGE,
         )

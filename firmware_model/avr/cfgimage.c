@@ -1,6 +1,7 @@
 /* Config image checks, in the order and with the codes of FirmwareConfig.from_image
  * and validate(), and the target expression compiler. */
 #include <avr/pgmspace.h>
+#include <string.h>
 
 #include "avr_config.h"
 #include "cfgimage.h"
@@ -166,16 +167,20 @@ bool target_compile(const uint8_t *text, uint8_t len, uint16_t *table)
 
 /* --- the image ------------------------------------------------------------------ */
 
-static bool features_ok(uint32_t bits)
+static bool features_ok(uint64_t bits)
 {
     /* One row per need of a switch: the switch needs at least one of the row's.  In
      * flash: the rows grow with the switches, and RAM is what the part has least of. */
-    static const struct { uint32_t feature, any_of; } needs[FEATURE_NEEDS_COUNT] PROGMEM = {FEATURE_NEEDS_TABLE};
+    typedef struct { uint64_t feature, any_of; } need_t;
+    static const need_t needs[FEATURE_NEEDS_COUNT] PROGMEM = {FEATURE_NEEDS_TABLE};
     if (bits & ~FEAT_KNOWN_MASK)
         return false;
-    for (uint8_t i = 0; i < FEATURE_NEEDS_COUNT; i++)
-        if ((bits & pgm_read_dword(&needs[i].feature)) && !(bits & pgm_read_dword(&needs[i].any_of)))
+    for (uint8_t i = 0; i < FEATURE_NEEDS_COUNT; i++) {
+        need_t need;
+        memcpy_P(&need, &needs[i], sizeof need);
+        if ((bits & need.feature) && !(bits & need.any_of))
             return false;
+    }
     return true;
 }
 
@@ -199,7 +204,7 @@ uint8_t config_parse(const uint8_t *image, uint16_t len, config_t *cfg)
     for (uint8_t i = 0; i < text_len; i++)
         if (text[i] & 0x80)
             return NACK_BAD_IMAGE;
-    if (image[IMG_BOOT_MODE] > MODE_WORK || !features_ok(get_u32(image + IMG_FEATURES)))
+    if (image[IMG_BOOT_MODE] > MODE_WORK || !features_ok(get_u64(image + IMG_FEATURES)))
         return NACK_BAD_IMAGE;
     if (image[IMG_CONFLICT] > CONFLICT_RANDOM)
         return NACK_BAD_IMAGE;
@@ -232,7 +237,7 @@ uint8_t config_parse(const uint8_t *image, uint16_t len, config_t *cfg)
     if (cfg) {
         cfg->boot_mode = image[IMG_BOOT_MODE];
         cfg->conflict = image[IMG_CONFLICT];
-        cfg->features = get_u32(image + IMG_FEATURES);
+        cfg->features = get_u64(image + IMG_FEATURES);
         cfg->target_table = table;
         cfg->seed = get_u32(image + IMG_SEED);
         cfg->timeout_ms = timeout;

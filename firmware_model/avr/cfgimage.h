@@ -1,4 +1,4 @@
-/* The config image (protocol/config_image.py, version 2): checked and parsed. */
+/* The config image (protocol/config_image.py, version 3): checked and parsed. */
 #ifndef CFGIMAGE_H
 #define CFGIMAGE_H
 
@@ -9,7 +9,7 @@
 typedef struct {
     uint8_t boot_mode;
     uint8_t conflict;
-    uint32_t features;
+    uint64_t features;
     uint16_t target_table;
     uint32_t seed;
     uint16_t timeout_ms;

@@ -10,7 +10,7 @@
 #define MM_UART_TX_RING              256
 #define MM_FRAME_RX_BUFFER           257
 #define MM_FRAME_TX_SCRATCH          255
-#define MM_CONFIG_COPY               108
+#define MM_CONFIG_COPY               112
 #define MM_WORD_BYTES                2
 #define MM_STACK_RESERVE             256
 #define MM_SLOT_SIZE                 128
@@ -24,7 +24,7 @@
 #define MM_KB_HEADER                 16
 #define MM_KB_TRAILER                4
 #define MM_TABLE_POOL_WORDS          182  /* the most words a config may give its 4 tables */
-#define MM_RAM_USED_NO_TABLES        1360  /* the model's ram_used() of empty tables: its budget check */
+#define MM_RAM_USED_NO_TABLES        1364  /* the model's ram_used() of empty tables: its budget check */
 #define KB_MAGIC_U32                 0x424B4A44UL  /* 'DJKB' */
 
 /* --- wire protocol (protocol/limits.py, protocol/enums.py) --- */
@@ -121,9 +121,9 @@
 
 #define HOME_TIMEOUT                 1
 
-/* --- config image, version 2 (protocol/config_image.py) --- */
-#define IMAGE_SIZE                   108
-#define CONFIG_VERSION               2
+/* --- config image, version 3 (protocol/config_image.py) --- */
+#define IMAGE_SIZE                   112
+#define CONFIG_VERSION               3
 #define CONFIG_MAGIC_U32             0x46434A44UL  /* 'DJCF' */
 #define TARGET_TEXT_SIZE             40
 #define MAX_CAPACITY                 1024
@@ -131,85 +131,88 @@
 #define IMG_VERSION                  4  /* 1 bytes */
 #define IMG_LENGTH                   5  /* 2 bytes */
 #define IMG_BOOT_MODE                7  /* 1 bytes */
-#define IMG_FEATURES                 8  /* 4 bytes */
-#define IMG_CONFLICT                 12  /* 1 bytes */
-#define IMG_TARGET_TABLE             13  /* 2 bytes */
-#define IMG_TARGET_TEXT              15  /* 40 bytes */
-#define IMG_SEED                     55  /* 4 bytes */
-#define IMG_TIMEOUT_MS               59  /* 2 bytes */
-#define IMG_CONTROL_PERIOD_MS        61  /* 1 bytes */
-#define IMG_TELEMETRY_PERIOD_MS      62  /* 2 bytes */
-#define IMG_THRESHOLD_ON             64  /* 8 bytes */
-#define IMG_THRESHOLD_OFF            72  /* 8 bytes */
-#define IMG_PWM                      80  /* 16 bytes */
-#define IMG_CAPACITY                 96  /* 8 bytes */
-#define IMG_CRC32                    104  /* 4 bytes */
+#define IMG_FEATURES                 8  /* 8 bytes */
+#define IMG_CONFLICT                 16  /* 1 bytes */
+#define IMG_TARGET_TABLE             17  /* 2 bytes */
+#define IMG_TARGET_TEXT              19  /* 40 bytes */
+#define IMG_SEED                     59  /* 4 bytes */
+#define IMG_TIMEOUT_MS               63  /* 2 bytes */
+#define IMG_CONTROL_PERIOD_MS        65  /* 1 bytes */
+#define IMG_TELEMETRY_PERIOD_MS      66  /* 2 bytes */
+#define IMG_THRESHOLD_ON             68  /* 8 bytes */
+#define IMG_THRESHOLD_OFF            76  /* 8 bytes */
+#define IMG_PWM                      84  /* 16 bytes */
+#define IMG_CAPACITY                 100  /* 8 bytes */
+#define IMG_CRC32                    108  /* 4 bytes */
 /* The factory image: FirmwareConfig() of the model. */
 #define FACTORY_IMAGE_BYTES \
-    0x44, 0x4A, 0x43, 0x46, 0x02, 0x6C, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, \
-    0x00, 0xCC, 0xCC, 0x50, 0x32, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, \
+    0x44, 0x4A, 0x43, 0x46, 0x03, 0x70, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, \
+    0x00, 0x00, 0x00, 0x00, 0x00, 0xCC, 0xCC, 0x50, 0x32, 0x00, 0x00, 0x00, \
     0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, \
     0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, \
-    0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x01, 0x00, 0x00, 0x00, 0xD0, \
-    0x07, 0x0A, 0xE8, 0x03, 0x58, 0x02, 0x58, 0x02, 0x58, 0x02, 0x58, 0x02, \
-    0x90, 0x01, 0x90, 0x01, 0x90, 0x01, 0x90, 0x01, 0x96, 0x00, 0x96, 0x00, \
-    0x6A, 0xFF, 0x6A, 0xFF, 0x00, 0x00, 0x96, 0x00, 0x96, 0x00, 0x00, 0x00, \
-    0x20, 0x00, 0x20, 0x00, 0x38, 0x00, 0x38, 0x00, 0xA9, 0x5A, 0x20, 0x7F \
+    0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x01, \
+    0x00, 0x00, 0x00, 0xD0, 0x07, 0x0A, 0xE8, 0x03, 0x58, 0x02, 0x58, 0x02, \
+    0x58, 0x02, 0x58, 0x02, 0x90, 0x01, 0x90, 0x01, 0x90, 0x01, 0x90, 0x01, \
+    0x96, 0x00, 0x96, 0x00, 0x6A, 0xFF, 0x6A, 0xFF, 0x00, 0x00, 0x96, 0x00, \
+    0x96, 0x00, 0x00, 0x00, 0x20, 0x00, 0x20, 0x00, 0x38, 0x00, 0x38, 0x00, \
+    0x00, 0xDA, 0x00, 0x28 \
 
 /* --- feature switches (protocol/features.py); the firmware knows no preset names --- */
-#define FEAT_FORWARD                 (1UL << 0)  /* an unknown state draws among F, L, R only (no B) */
-#define FEAT_RETREAT                 (1UL << 1)  /* with no sensor on the line, B may be drawn too */
-#define FEAT_BAN                     (1UL << 2)  /* JSM ban on counterexamples: a hypothesis embedded in an example of the other sign with its action is retracted */
-#define FEAT_CLOSED                  (1UL << 3)  /* the outcome of a rule's action is classified by rules 1-5 too, not only draws */
-#define FEAT_GOAL                    (1UL << 4)  /* rule 5 only off the target: a state that keeps T for the timeout is a (+)example */
-#define FEAT_STRICT                  (1UL << 5)  /* rule 3 negative: an action that loses the target is a (-)example */
-#define FEAT_ANALOGY                 (1UL << 6)  /* work mode: an uncovered state takes the action of the nearest (+)hypothesis */
-#define FEAT_ALWAYS                  (1UL << 7)  /* the nearest (+)hypothesis acts while learning too */
-#define FEAT_PATIENT                 (1UL << 8)  /* a draw off the target is held through off-target states until T or the timeout */
-#define FEAT_APPROACH                (1UL << 9)  /* after home, drive F until a sensor sees the line, learning nothing (scripted: not knowledge) */
-#define FEAT_RECOVER                 (1UL << 10)  /* no sensor sees the line: a reflex turns to where it was last seen (scripted: not knowledge) */
-#define FEAT_EAGER                   (1UL << 11)  /* an unknown state on the target tries F first */
-#define FEAT_CASES                   (1UL << 12)  /* no (+)hypothesis answers: the nearest (+)example does */
-#define FEAT_UNTRIED                 (1UL << 13)  /* a draw first takes a move never tried in exactly this state */
-#define FEAT_NEGCASES                (1UL << 14)  /* an exact (-)example makes its move invalid in its state */
-#define FEAT_WIDE                    (1UL << 15)  /* the side of the line is read only while two or more sensors see it */
-#define FEAT_CROSSING                (1UL << 16)  /* all four sensors seeing after at most two: the line turns the other way */
-#define FEAT_HOLD                    (1UL << 17)  /* the side a crossing gives is held while the row leaves the segment */
-#define FEAT_SIDE                    (1UL << 18)  /* memory pair LL in the state: the line was last seen on the left (01) or the right (10); what to do with it is learned */
-#define FEAT_SIGHTED                 (1UL << 19)  /* memory pair HH in the state: the line was seen since home or the start (01) or not yet (10); what to do with it is learned */
-#define FEAT_EXACT                   (1UL << 20)  /* a (+)example of exactly this state, not contradicted by a (-)example, acts before any hypothesis */
-#define FEAT_STEADY                  (1UL << 21)  /* a rule's move off the target is held and judged as patiently as a draw */
-#define FEAT_BRIEF                   (1UL << 22)  /* a patient hold that has not reached the target in half the timeout is rule 5 */
-#define FEAT_AHEAD                   (1UL << 23)  /* on the target, F is the first of the untried moves drawn */
-#define FEAT_REVISE                  (1UL << 24)  /* an example removes the same state and move from the other sign's examples: the latest verdict stands */
-#define FEAT_ASTERN                  (1UL << 25)  /* lost after the line was seen, B is the first of the untried moves drawn */
-#define FEAT_CENTRAL                 (1UL << 26)  /* with ahead, F comes first only while sensor 2 or 3 sees the line */
-#define FEAT_SETTLE                  (1UL << 27)  /* a state seen for one tick only is a passage: the move held before it is judged by the state after it, and its own move is not judged */
-#define FEAT_SPENT                   (1UL << 28)  /* every move of a state judged bad there (a (-)example or hypothesis): all are drawn, as when every move is invalid */
-#define FEAT_TOWARD                  (1UL << 29)  /* on the target, the turn toward an outer sensor seeing alone is the first of the untried moves drawn */
-#define FEAT_FLEETING                (1UL << 30)  /* a rule's move that ends within a few ticks where two or more sensors see the line is not judged: it had no time to lose a line that wide */
-#define FEAT_AWAY                    (1UL << 31)  /* a pivot away from a line seen on one half of the row only is judged when it loses the line, not held until it finds it again */
-#define FEAT_KNOWN_MASK              0xFFFFFFFFUL
+#define FEAT_FORWARD                 (1ULL << 0)  /* an unknown state draws among F, L, R only (no B) */
+#define FEAT_RETREAT                 (1ULL << 1)  /* with no sensor on the line, B may be drawn too */
+#define FEAT_BAN                     (1ULL << 2)  /* JSM ban on counterexamples: a hypothesis embedded in an example of the other sign with its action is retracted */
+#define FEAT_CLOSED                  (1ULL << 3)  /* the outcome of a rule's action is classified by rules 1-5 too, not only draws */
+#define FEAT_GOAL                    (1ULL << 4)  /* rule 5 only off the target: a state that keeps T for the timeout is a (+)example */
+#define FEAT_STRICT                  (1ULL << 5)  /* rule 3 negative: an action that loses the target is a (-)example */
+#define FEAT_ANALOGY                 (1ULL << 6)  /* work mode: an uncovered state takes the action of the nearest (+)hypothesis */
+#define FEAT_ALWAYS                  (1ULL << 7)  /* the nearest (+)hypothesis acts while learning too */
+#define FEAT_PATIENT                 (1ULL << 8)  /* a draw off the target is held through off-target states until T or the timeout */
+#define FEAT_APPROACH                (1ULL << 9)  /* after home, drive F until a sensor sees the line, learning nothing (scripted: not knowledge) */
+#define FEAT_RECOVER                 (1ULL << 10)  /* no sensor sees the line: a reflex turns to where it was last seen (scripted: not knowledge) */
+#define FEAT_EAGER                   (1ULL << 11)  /* an unknown state on the target tries F first */
+#define FEAT_CASES                   (1ULL << 12)  /* no (+)hypothesis answers: the nearest (+)example does */
+#define FEAT_UNTRIED                 (1ULL << 13)  /* a draw first takes a move never tried in exactly this state */
+#define FEAT_NEGCASES                (1ULL << 14)  /* an exact (-)example makes its move invalid in its state */
+#define FEAT_WIDE                    (1ULL << 15)  /* the side of the line is read only while two or more sensors see it */
+#define FEAT_CROSSING                (1ULL << 16)  /* all four sensors seeing after at most two: the line turns the other way */
+#define FEAT_HOLD                    (1ULL << 17)  /* the side a crossing gives is held while the row leaves the segment */
+#define FEAT_SIDE                    (1ULL << 18)  /* memory pair LL in the state: the line was last seen on the left (01) or the right (10); what to do with it is learned */
+#define FEAT_SIGHTED                 (1ULL << 19)  /* memory pair HH in the state: the line was seen since home or the start (01) or not yet (10); what to do with it is learned */
+#define FEAT_EXACT                   (1ULL << 20)  /* a (+)example of exactly this state, not contradicted by a (-)example, acts before any hypothesis */
+#define FEAT_STEADY                  (1ULL << 21)  /* a rule's move off the target is held and judged as patiently as a draw */
+#define FEAT_BRIEF                   (1ULL << 22)  /* a patient hold that has not reached the target in half the timeout is rule 5 */
+#define FEAT_AHEAD                   (1ULL << 23)  /* on the target, F is the first of the untried moves drawn */
+#define FEAT_REVISE                  (1ULL << 24)  /* an example removes the same state and move from the other sign's examples: the latest verdict stands */
+#define FEAT_ASTERN                  (1ULL << 25)  /* lost after the line was seen, B is the first of the untried moves drawn */
+#define FEAT_CENTRAL                 (1ULL << 26)  /* with ahead, F comes first only while sensor 2 or 3 sees the line */
+#define FEAT_SETTLE                  (1ULL << 27)  /* a state seen for one tick only is a passage: the move held before it is judged by the state after it, and its own move is not judged */
+#define FEAT_SPENT                   (1ULL << 28)  /* every move of a state judged bad there (a (-)example or hypothesis): all are drawn, as when every move is invalid */
+#define FEAT_TOWARD                  (1ULL << 29)  /* on the target, the turn toward an outer sensor seeing alone is the first of the untried moves drawn */
+#define FEAT_FLEETING                (1ULL << 30)  /* a rule's move that ends within a few ticks where two or more sensors see the line is not judged: it had no time to lose a line that wide */
+#define FEAT_AWAY                    (1ULL << 31)  /* a pivot away from a line seen on one half of the row only is judged when it loses the line, not held until it finds it again */
+#define FEAT_INWARD                  (1ULL << 32)  /* a pivot that leaves the target with the line on the half it turns to only is a (+)example: the line turned that way and the pivot follows it */
+#define FEAT_KNOWN_MASK              0x00000001FFFFFFFFULL
 /* {switch, any of these}: one row per need of a switch ("a|b": either will do);
  * an image with a switch and none of the switches of one of its rows is refused. */
 #define FEATURE_NEEDS_TABLE \
-    {FEAT_RETREAT, 0x00000001UL}, \
-    {FEAT_ALWAYS, 0x00000040UL}, \
-    {FEAT_CASES, 0x00000040UL}, \
-    {FEAT_WIDE, 0x00040400UL}, \
-    {FEAT_CROSSING, 0x00040400UL}, \
-    {FEAT_HOLD, 0x00010000UL}, \
-    {FEAT_STEADY, 0x00000100UL}, \
-    {FEAT_BRIEF, 0x00000100UL}, \
-    {FEAT_AHEAD, 0x00002000UL}, \
-    {FEAT_REVISE, 0x00000004UL}, \
-    {FEAT_ASTERN, 0x00002000UL}, \
-    {FEAT_ASTERN, 0x00000002UL}, \
-    {FEAT_CENTRAL, 0x00800000UL}, \
-    {FEAT_TOWARD, 0x00002000UL}, \
-    {FEAT_AWAY, 0x00000100UL} \
+    {FEAT_RETREAT, 0x0000000000000001ULL}, \
+    {FEAT_ALWAYS, 0x0000000000000040ULL}, \
+    {FEAT_CASES, 0x0000000000000040ULL}, \
+    {FEAT_WIDE, 0x0000000000040400ULL}, \
+    {FEAT_CROSSING, 0x0000000000040400ULL}, \
+    {FEAT_HOLD, 0x0000000000010000ULL}, \
+    {FEAT_STEADY, 0x0000000000000100ULL}, \
+    {FEAT_BRIEF, 0x0000000000000100ULL}, \
+    {FEAT_AHEAD, 0x0000000000002000ULL}, \
+    {FEAT_REVISE, 0x0000000000000004ULL}, \
+    {FEAT_ASTERN, 0x0000000000002000ULL}, \
+    {FEAT_ASTERN, 0x0000000000000002ULL}, \
+    {FEAT_CENTRAL, 0x0000000000800000ULL}, \
+    {FEAT_TOWARD, 0x0000000000002000ULL}, \
+    {FEAT_AWAY, 0x0000000000000100ULL}, \
+    {FEAT_INWARD, 0x0000000000000020ULL} \
 
-#define FEATURE_NEEDS_COUNT          15
+#define FEATURE_NEEDS_COUNT          16
 
 /* --- DJSM runtime constants (firmware_model/learner.py, rng.py) --- */
 #define CROSSING_GAP_MS              100

@@ -79,7 +79,7 @@ def header() -> str:
         lines.append("")
         for m in enum:
             lines.append(_define(prefix + m.name, f"0x{m.value:02X}" if enum is enums.MsgType else m.value))
-    lines += ["", "/* --- config image, version 2 (protocol/config_image.py) --- */"]
+    lines += ["", f"/* --- config image, version {ci.CONFIG_VERSION} (protocol/config_image.py) --- */"]
     lines.append(_define("IMAGE_SIZE", ci.IMAGE_SIZE))
     lines.append(_define("CONFIG_VERSION", ci.CONFIG_VERSION))
     lines.append(_define("CONFIG_MAGIC_U32", f"0x{int.from_bytes(ci.CONFIG_MAGIC, 'little'):08X}UL",
@@ -97,14 +97,14 @@ def header() -> str:
     lines.append("")
     lines += ["/* --- feature switches (protocol/features.py); the firmware knows no preset names --- */"]
     for f in FEATURES:
-        lines.append(_define(f"FEAT_{f.name.upper()}", f"(1UL << {f.bit})", f.summary.replace("*/", "* /")))
-    lines.append(_define("FEAT_KNOWN_MASK", f"0x{KNOWN_MASK:08X}UL"))
+        lines.append(_define(f"FEAT_{f.name.upper()}", f"(1ULL << {f.bit})", f.summary.replace("*/", "* /")))
+    lines.append(_define("FEAT_KNOWN_MASK", f"0x{KNOWN_MASK:016X}ULL"))
     lines.append("/* {switch, any of these}: one row per need of a switch (\"a|b\": either will do);")
     lines.append(" * an image with a switch and none of the switches of one of its rows is refused. */")
     lines.append("#define FEATURE_NEEDS_TABLE \\")
     needs = [(f, sum(BY_NAME[n].mask for n in need.split("|"))) for f in FEATURES for need in f.needs]
     for i, (f, mask) in enumerate(needs):
-        lines.append(f"    {{FEAT_{f.name.upper()}, 0x{mask:08X}UL}}{',' if i + 1 < len(needs) else ''} \\")
+        lines.append(f"    {{FEAT_{f.name.upper()}, 0x{mask:016X}ULL}}{',' if i + 1 < len(needs) else ''} \\")
     lines.append("")
     lines.append(_define("FEATURE_NEEDS_COUNT", len(needs)))
     lines += ["", "/* --- DJSM runtime constants (firmware_model/learner.py, rng.py) --- */"]

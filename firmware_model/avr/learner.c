@@ -11,7 +11,7 @@ learner_public_t learner;
  * here since a "no value" is a flag beside the value rather than -1. */
 static struct {
     const config_t *cfg;
-    uint32_t features;
+    uint64_t features;
     uint32_t rng;
     uint8_t seen;              /* sensor k sees the line: bit k-1 (hysteresis state) */
     bool approaching;
@@ -34,7 +34,7 @@ static struct {
 
 #define LINE_LOST   0xAA       /* every sensor "does not see": 10 10 10 10 */
 #define INNER_SENSORS 0x06     /* seen-mask bits of sensors 2 and 3 (bit k-1: sensor k) */
-#define LEFT_HALF   0x03       /* variant away: seen-mask bits of sensors 1 and 2 */
+#define LEFT_HALF   0x03       /* variants away, inward: seen-mask bits of sensors 1 and 2 */
 #define RIGHT_HALF  0x0C       /* ... of sensors 3 and 4 */
 #define STATE_MASK  0x0FFF     /* a word's state: 8 sensor bits, then 2 memory pairs */
 #define SEEN_BITS   0x0F
@@ -42,7 +42,7 @@ static struct {
 #define GREW_L      0x20
 #define GREW_R      0x40
 
-static inline bool on(uint32_t feature) { return (st.features & feature) != 0; }
+static inline bool on(uint64_t feature) { return (st.features & feature) != 0; }
 
 /* Time comparisons as the model's unbounded integers: a clock that went back
  * counts as a negative age. */
@@ -505,6 +505,22 @@ void on_revise(uint8_t sign, uint16_t word)
     emit_event(learner.t_ms, EV_REVISED, sign, 0, word);
 }
 
+/* Variant inward: whether a pivot left the target for a state where only the half of
+ * the row it turns to sees the line (L: sensors 1 and 2, R: 3 and 4).  On a straight a
+ * pivot moves the line across the row the other way; one that leaves it on its own
+ * side met a line turning that way, a corner's vertex, and follows it. */
+static bool turning_inward(uint8_t action, uint16_t s1)
+{
+    uint8_t seen = seen_mask((uint8_t)s1);
+    if (!on(FEAT_INWARD) || !seen)
+        return false;
+    if (action == ACT_L)
+        return !(seen & (uint8_t)~LEFT_HALF);
+    if (action == ACT_R)
+        return !(seen & (uint8_t)~RIGHT_HALF);
+    return false;
+}
+
 /* Rules 1-4: S changed from s0 to s1 while `action` was held. */
 static void classify(uint16_t s0, uint8_t action, uint16_t s1, uint32_t t_ms)
 {
@@ -513,9 +529,12 @@ static void classify(uint16_t s0, uint8_t action, uint16_t s1, uint32_t t_ms)
     if (!t0) {
         rule = t1 ? 2 : 1;
         sign = t1 ? SIGN_POS : SIGN_NEG;
+    } else if (t1) {
+        rule = 4;
+        sign = SIGN_POS;
     } else {
-        rule = t1 ? 4 : 3;
-        sign = (t1 || !on(FEAT_STRICT)) ? SIGN_POS : SIGN_NEG;
+        rule = 3;
+        sign = on(FEAT_STRICT) && !turning_inward(action, s1) ? SIGN_NEG : SIGN_POS;
     }
     store(sign, make_word(s0, action), rule, t_ms, true);
 }

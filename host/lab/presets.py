@@ -231,3 +231,8 @@ register("memory_v8", ("forward", "closed", "strict", "ban", "goal", "analogy", 
                        "toward", "away"),
          "memory_v6 with a pivot away from a line seen on one half of the row judged when it loses "
          "the line: what it finds after is the line met again turned round")
+register("memory_v9", ("forward", "closed", "strict", "ban", "goal", "analogy", "cases", "untried", "exact", "retreat",
+                       "sighted", "patient", "steady", "brief", "ahead", "revise", "astern", "settle", "spent",
+                       "toward", "away", "inward"),
+         "memory_v8 with a pivot that leaves the target with the line on the half it turns to "
+         "judged good: at a corner's vertex the line turned that way")

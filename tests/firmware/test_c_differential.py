@@ -152,6 +152,9 @@ OTHERS = [
     # A pivot away from a line on one half of the row judged when it loses the line: the
     # case's DRIVE frames change with it in its 600 ticks.
     ("jsm_v1+patient+steady+away", ConflictPolicy.SPECIFIC, "P4"),
+    # A pivot that leaves the target with the line on its own side judged good: a bit of
+    # the feature field's second word.
+    ("jsm_v1+strict+inward", ConflictPolicy.SPECIFIC, "P2"),
 ]
 
 

@@ -679,3 +679,31 @@ def test_away_judges_a_pivot_that_lost_the_line_it_turned_away_from_at_the_loss(
     for sees, move in (((1, 0, 0, 0), Action.L), ((0, 1, 1, 0), Action.R), ((0, 1, 1, 0), Action.L),
                        ((1, 1, 0, 0), Action.F)):
         assert verdicts(away, sees, move) == [(Sign.POS, 2)], (sees, move)
+
+
+def test_inward_calls_a_pivot_that_leaves_the_target_with_the_line_on_its_own_side_good() -> None:
+    # Under P2 a rule pivots in "sensors 1 and 2" (on the target), and the next state is
+    # off it.  With strict that is rule 3, a (-)example.  With inward, a pivot that left
+    # the line on the half it turns to only met a line turning that way: a (+)example.
+    def verdicts(variant: int, after: tuple[int, int, int, int], move: int) -> list[tuple[int, int]]:
+        learner, out = make(variant, seed=5, target="P2")
+        before = (1, 1, 0, 0)
+        s = sensor_vector(tuple(bool(x) for x in before))  # type: ignore[arg-type]
+        learner.kb.hypotheses(Sign.POS).append(make_word(s, move))
+        t = 0
+        for frame in (before,) * 3 + (after,) * 3:
+            learner.on_sensors(t, adc(*frame))
+            t += 10
+        return [(e.sign, e.rule) for e in _examples(out) if e.word == make_word(s, move)]
+
+    strict = on('forward', 'closed', 'strict')
+    inward = strict | on('inward')
+    for after, move in (((1, 0, 0, 0), Action.L), ((0, 0, 1, 1), Action.R), ((0, 0, 0, 1), Action.R)):
+        assert verdicts(strict, after, move) == [(Sign.NEG, 3)], (after, move)
+        assert verdicts(inward, after, move) == [(Sign.POS, 3)], (after, move)
+    # The line on the other half, on both, lost, or no pivot: rule 3 as strict has it.
+    for after, move in (((1, 0, 0, 0), Action.R), ((1, 0, 0, 1), Action.L), ((0, 0, 0, 0), Action.L),
+                        ((1, 0, 0, 0), Action.F)):
+        assert verdicts(inward, after, move) == [(Sign.NEG, 3)], (after, move)
+    # Without strict, rule 3 is a (+)example anyway: inward needs strict.
+    assert verdicts(on('forward', 'closed'), (1, 0, 0, 0), Action.R) == [(Sign.POS, 3)]

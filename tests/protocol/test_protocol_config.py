@@ -24,27 +24,27 @@ LAYOUT = [
     (4, 1, "version"),
     (5, 2, "length"),
     (7, 1, "boot_mode"),
-    (8, 4, "features"),
-    (12, 1, "conflict"),
-    (13, 2, "target_table"),
-    (15, 40, "target_text"),
-    (55, 4, "seed"),
-    (59, 2, "timeout_ms"),
-    (61, 1, "control_period_ms"),
-    (62, 2, "telemetry_period_ms"),
-    (64, 8, "threshold_on"),
-    (72, 8, "threshold_off"),
-    (80, 16, "pwm"),
-    (96, 8, "capacity"),
-    (104, 4, "crc32"),
+    (8, 8, "features"),
+    (16, 1, "conflict"),
+    (17, 2, "target_table"),
+    (19, 40, "target_text"),
+    (59, 4, "seed"),
+    (63, 2, "timeout_ms"),
+    (65, 1, "control_period_ms"),
+    (66, 2, "telemetry_period_ms"),
+    (68, 8, "threshold_on"),
+    (76, 8, "threshold_off"),
+    (84, 16, "pwm"),
+    (100, 8, "capacity"),
+    (108, 4, "crc32"),
 ]
 OFFSET = {name: off for off, _, name in LAYOUT}
-SIGNED_END = 104
+SIGNED_END = 108
 
 # A config where every field differs from the defaults.
 SAMPLE = FirmwareConfig(
     boot_mode=2,
-    features=0b101,
+    features=1 << 32 | 1 << 5 | 0b101,  # inward, strict, ban, forward: both halves of the field
     conflict=3,
     target="NOT P1 AND (P2 OR P3)",
     seed=0xA1B2C3D4,
@@ -85,29 +85,29 @@ def test_layout_table_is_contiguous_and_matches_image_size():
     for off, size, _ in LAYOUT:
         assert off == pos
         pos += size
-    assert pos == IMAGE_SIZE == 108
+    assert pos == IMAGE_SIZE == 112
     assert len(FirmwareConfig().to_image()) == IMAGE_SIZE
 
 
 def test_every_field_sits_at_its_documented_offset():
     img = SAMPLE.to_image()
     assert img[0:4] == b"DJCF" == CONFIG_MAGIC
-    assert img[4] == 2 == CONFIG_VERSION
-    assert struct.unpack_from("<H", img, 5) == (108,)
-    assert img[7] == 2 and struct.unpack_from("<I", img, 8) == (0b101,) and img[12] == 3
+    assert img[4] == 3 == CONFIG_VERSION
+    assert struct.unpack_from("<H", img, 5) == (112,)
+    assert img[7] == 2 and struct.unpack_from("<Q", img, 8) == (SAMPLE.features,) and img[16] == 3
     # NOT P1 AND (P2 OR P3): masks with bit0 clear and bit1 or bit2 set.
-    assert struct.unpack_from("<H", img, 13) == (0x5454,)
+    assert struct.unpack_from("<H", img, 17) == (0x5454,)
     text = b"NOT P1 AND (P2 OR P3)"
-    assert img[15:55] == text + bytes(TARGET_TEXT_SIZE - len(text))
-    assert struct.unpack_from("<I", img, 55) == (0xA1B2C3D4,)
-    assert struct.unpack_from("<H", img, 59) == (1234,)
-    assert img[61] == 20
-    assert struct.unpack_from("<H", img, 62) == (500,)
-    assert struct.unpack_from("<4H", img, 64) == (700, 710, 720, 730)
-    assert struct.unpack_from("<4H", img, 72) == (300, 310, 320, 730)
-    assert struct.unpack_from("<8h", img, 80) == (200, 201, -200, -201, -50, 180, 180, -50)
-    assert struct.unpack_from("<4H", img, 96) == (10, 20, 30, 1024)
-    assert struct.unpack_from("<I", img, 104) == (zlib.crc32(img[:104]),)
+    assert img[19:59] == text + bytes(TARGET_TEXT_SIZE - len(text))
+    assert struct.unpack_from("<I", img, 59) == (0xA1B2C3D4,)
+    assert struct.unpack_from("<H", img, 63) == (1234,)
+    assert img[65] == 20
+    assert struct.unpack_from("<H", img, 66) == (500,)
+    assert struct.unpack_from("<4H", img, 68) == (700, 710, 720, 730)
+    assert struct.unpack_from("<4H", img, 76) == (300, 310, 320, 730)
+    assert struct.unpack_from("<8h", img, 84) == (200, 201, -200, -201, -50, 180, 180, -50)
+    assert struct.unpack_from("<4H", img, 100) == (10, 20, 30, 1024)
+    assert struct.unpack_from("<I", img, 108) == (zlib.crc32(img[:108]),)
 
 
 def test_default_round_trip():
@@ -115,7 +115,7 @@ def test_default_round_trip():
     img = cfg.to_image()
     assert FirmwareConfig.from_image(img) == cfg
     assert FirmwareConfig.from_image(img).to_image() == img
-    assert struct.unpack_from("<H", img, 13) == (cfg.target_table,)
+    assert struct.unpack_from("<H", img, 17) == (cfg.target_table,)
 
 
 def test_sample_round_trip():
@@ -146,7 +146,7 @@ def valid_configs(draw) -> FirmwareConfig:
     side = st.integers(-255, 255)
     return FirmwareConfig(
         boot_mode=draw(st.integers(0, 3)),
-        features=draw(st.sampled_from([0, 0b1, 0b11, 0b1111101, 0b11_1111_1111_1111_1101])),
+        features=draw(st.sampled_from([0, 0b1, 0b11, 0b1111101, 0b11_1111_1111_1111_1101, 1 << 32 | 1 << 5])),
         conflict=draw(st.integers(0, 3)),
         target=draw(targets),
         seed=draw(st.integers(0, 0xFFFFFFFF)),
@@ -165,7 +165,7 @@ def valid_configs(draw) -> FirmwareConfig:
 def test_random_valid_configs_round_trip(cfg):
     img = cfg.to_image()
     assert len(img) == IMAGE_SIZE
-    assert struct.unpack_from("<I", img, 104) == (zlib.crc32(img[:104]),)
+    assert struct.unpack_from("<I", img, 108) == (zlib.crc32(img[:108]),)
     assert FirmwareConfig.from_image(img) == cfg
 
 
@@ -205,19 +205,25 @@ def test_wrong_magic_is_bad_image(offset, value):
     assert err.nack == NackCode.BAD_IMAGE and "magic" in str(err)
 
 
-@pytest.mark.parametrize("version", [0, 1, 3, 255])
+@pytest.mark.parametrize("version", [0, 1, 2, 4, 255])
 def test_wrong_version_is_bad_image(version):
     err = rejected(patched(SAMPLE.to_image(), 4, "<B", version))
     assert err.nack == NackCode.BAD_IMAGE and "version" in str(err)
 
 
-@pytest.mark.parametrize("length", [0, 104, 106, 0xFFFF])
+@pytest.mark.parametrize("version, was", [(1, "variant number"), (2, "32-bit feature field")])
+def test_an_older_version_says_what_it_was_and_to_flash_again(version, was):
+    err = rejected(patched(SAMPLE.to_image(), 4, "<B", version))
+    assert was in str(err) and "flash the config again" in str(err)
+
+
+@pytest.mark.parametrize("length", [0, 108, 110, 0xFFFF])
 def test_wrong_length_field_is_bad_image(length):
     err = rejected(patched(SAMPLE.to_image(), 5, "<H", length))
     assert err.nack == NackCode.BAD_IMAGE and "length" in str(err)
 
 
-@pytest.mark.parametrize("size", [0, 1, 6, 7, 50, 104, 106, 200])
+@pytest.mark.parametrize("size", [0, 1, 6, 7, 50, 108, 110, 200])
 def test_wrong_image_size_is_bad_image(size):
     img = SAMPLE.to_image()
     data = (img + bytes(200))[:size]
@@ -229,26 +235,27 @@ def test_wrong_image_size_is_bad_image(size):
 OUT_OF_RANGE = [
     # (name, offset, struct format, value, text the message must name)
     ("boot_mode 4", 7, "<B", 4, "boot_mode"),
-    # Every bit of the field is a switch now (away took bit 31): an image refuses a switch
-    # without one it needs, and a config a value over 32 bits (BAD_CONFIGS).
-    ("away without patient", 8, "<I", 1 << 31, "patient"),
-    ("hold without crossing", 8, "<I", 1 << 17 | 1 << 10, "crossing"),
-    ("conflict 4", 12, "<B", 4, "conflict"),
-    ("target_table", 13, "<H", 0x1234, "target_table"),
-    ("timeout 49", 59, "<H", 49, "timeout_ms"),
-    ("timeout 60001", 59, "<H", 60001, "timeout_ms"),
-    ("control period 0", 61, "<B", 0, "control_period_ms"),
-    ("control period 101", 61, "<B", 101, "control_period_ms"),
-    ("telemetry 60001", 62, "<H", 60001, "telemetry_period_ms"),
-    ("threshold_on[1] 1024", 64, "<H", 1024, "threshold_on[1]"),
-    ("threshold_on[4] 65535", 70, "<H", 0xFFFF, "threshold_on[4]"),
-    ("threshold_off[2] 1024", 74, "<H", 1024, "threshold_off[2]"),
-    ("threshold_off[3] above on", 76, "<H", 721, "threshold_off[3]"),
-    ("pwm F left 256", 80, "<h", 256, "pwm[F].left"),
-    ("pwm B right -256", 86, "<h", -256, "pwm[B].right"),
-    ("pwm R right 32767", 94, "<h", 32767, "pwm[R].right"),
-    ("capacity 0", 96, "<H", 0, "capacity.examples_pos"),
-    ("capacity 1025", 102, "<H", 1025, "capacity.hypotheses_neg"),
+    ("features bit 33", 8, "<Q", 1 << 33, "features"),
+    ("features bit 63", 8, "<Q", 1 << 63, "features"),
+    ("away without patient", 8, "<Q", 1 << 31, "patient"),
+    ("inward without strict", 8, "<Q", 1 << 32, "strict"),
+    ("hold without crossing", 8, "<Q", 1 << 17 | 1 << 10, "crossing"),
+    ("conflict 4", 16, "<B", 4, "conflict"),
+    ("target_table", 17, "<H", 0x1234, "target_table"),
+    ("timeout 49", 63, "<H", 49, "timeout_ms"),
+    ("timeout 60001", 63, "<H", 60001, "timeout_ms"),
+    ("control period 0", 65, "<B", 0, "control_period_ms"),
+    ("control period 101", 65, "<B", 101, "control_period_ms"),
+    ("telemetry 60001", 66, "<H", 60001, "telemetry_period_ms"),
+    ("threshold_on[1] 1024", 68, "<H", 1024, "threshold_on[1]"),
+    ("threshold_on[4] 65535", 74, "<H", 0xFFFF, "threshold_on[4]"),
+    ("threshold_off[2] 1024", 78, "<H", 1024, "threshold_off[2]"),
+    ("threshold_off[3] above on", 80, "<H", 721, "threshold_off[3]"),
+    ("pwm F left 256", 84, "<h", 256, "pwm[F].left"),
+    ("pwm B right -256", 90, "<h", -256, "pwm[B].right"),
+    ("pwm R right 32767", 98, "<h", 32767, "pwm[R].right"),
+    ("capacity 0", 100, "<H", 0, "capacity.examples_pos"),
+    ("capacity 1025", 106, "<H", 1025, "capacity.hypotheses_neg"),
 ]
 
 
@@ -258,7 +265,7 @@ OUT_OF_RANGE = [
 def test_out_of_range_field_with_valid_crc_is_bad_image(offset, fmt, value, field):
     img = SAMPLE.to_image()
     bad = patched(img, offset, fmt, value)
-    assert zlib.crc32(bad[:104]) == struct.unpack_from("<I", bad, 104)[0]
+    assert zlib.crc32(bad[:108]) == struct.unpack_from("<I", bad, 108)[0]
     err = rejected(bad)
     assert err.nack == NackCode.BAD_IMAGE
     assert field in str(err)
@@ -271,7 +278,7 @@ def test_out_of_range_field_with_valid_crc_is_bad_image(offset, fmt, value, fiel
 )
 def test_bad_target_text_with_valid_crc_is_bad_image(text):
     img = bytearray(SAMPLE.to_image())
-    img[15:55] = text + bytes(40 - len(text))
+    img[19:59] = text + bytes(40 - len(text))
     err = rejected(resign(img))
     assert err.nack == NackCode.BAD_IMAGE
 
@@ -279,22 +286,23 @@ def test_bad_target_text_with_valid_crc_is_bad_image(text):
 def test_target_table_must_match_the_text():
     # "P2" with the table of "P3": well-formed, but T would not be what the text says.
     img = FirmwareConfig(target="P2").to_image()
-    err = rejected(patched(img, 13, "<H", 0xF0F0))
+    err = rejected(patched(img, 17, "<H", 0xF0F0))
     assert err.nack == NackCode.BAD_IMAGE and "target_table" in str(err)
 
 
 def test_patch_back_to_valid_is_accepted():
     # The patching helper itself: restoring a field and re-signing gives a valid image.
     img = SAMPLE.to_image()
-    assert patched(img, 59, "<H", 1234) == img
-    assert FirmwareConfig.from_image(patched(img, 59, "<H", 60000)).timeout_ms == 60000
+    assert patched(img, 63, "<H", 1234) == img
+    assert FirmwareConfig.from_image(patched(img, 63, "<H", 60000)).timeout_ms == 60000
 
 
 # --- validation before an image is built ----------------------------------------------
 
 BAD_CONFIGS = [
     ("boot_mode", dict(boot_mode=4)),
-    ("features", dict(features=1 << 32)),
+    ("features", dict(features=1 << 33)),
+    ("features", dict(features=1 << 64)),
     ("needs", dict(features=1 << 7)),
     ("conflict", dict(conflict=-1)),
     ("target", dict(target="P1 XOR P2")),

@@ -131,7 +131,7 @@ def test_clean_upload_reports_progress_and_the_new_crc(rig: Rig) -> None:
     stats = flasher.UploadStats()
     hello = flasher.upload(rig.link, NEW, progress=lambda d, t: seen.append((d, t)), stats=stats)
     assert hello.config_crc == crc_of(NEW) != crc_of(FirmwareConfig())
-    assert seen == [(32, 108), (64, 108), (96, 108), (108, 108)] and IMAGE_SIZE == 108
+    assert seen == [(32, 112), (64, 112), (96, 112), (112, 112)] and IMAGE_SIZE == 112
     assert (stats.chunks, stats.resends, stats.restarts, stats.nacks) == (4, 0, 0, [])
     assert rig.crc() == crc_of(NEW)
 

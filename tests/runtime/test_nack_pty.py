@@ -62,7 +62,7 @@ DEFAULT = FirmwareConfig().to_image()
 BAD_MODE = bytearray(DEFAULT)
 BAD_MODE[7] = 9  # boot_mode 9, CRC made valid again
 BAD_THRESHOLD = bytearray(DEFAULT)
-BAD_THRESHOLD[61:63] = struct.pack("<H", 1024)  # threshold_on[1] = 1024
+BAD_THRESHOLD[68:70] = struct.pack("<H", 1024)  # threshold_on[1] = 1024 (offset 68 of the image)
 BAD_MAGIC = bytearray(DEFAULT)
 BAD_MAGIC[0:4] = b"DJCX"
 HUGE = FirmwareConfig(capacity=(300, 300, 300, 300)).to_image()
