@@ -67,9 +67,16 @@ _GREW_L = 0x20  # the line grew from at most two sensors to three, on the left
 _GREW_R = 0x40  # ... on the right
 #: The seen mask's bits of the inner sensors, 2 and 3 (bit k-1: sensor k).
 _INNER = 0b0110
-#: Variants away and inward: the seen mask's bits of the row's left half (sensors 1, 2) and right half (3, 4).
+#: Variants away, inward and chase: the seen mask's bits of the row's left half (sensors 1, 2) and right half (3, 4).
 _LEFT_HALF = 0b0011
 _RIGHT_HALF = 0b1100
+
+
+def _on_turned_half(action: int, seen: int) -> bool:
+    """Whether the seen mask has the line on the half of the row a pivot turns to only
+    (L: sensors 1 and 2, R: 3 and 4); False for F, B and a line out of sight."""
+    half = _LEFT_HALF if action == Action.L else _RIGHT_HALF if action == Action.R else 0
+    return bool(half and seen) and not seen & ~half
 
 
 def _popcount(x: int) -> int:
@@ -143,6 +150,7 @@ class Learner:
         self.fleeting = features.fleeting
         self.away = features.away
         self.inward = features.inward
+        self.chase = features.chase
         #: Variant settle: a judgement waiting for the tick after a change of S,
         #: (S held, its move, the S it changed to); None when none waits.
         self.passing: tuple[int, int, int] | None = None
@@ -636,21 +644,21 @@ class Learner:
         elif t1:
             rule, sign = 4, Sign.POS
         else:
-            bad = self.strict and not self._turning_inward(action, s1)
+            bad = self.strict and not self._following_the_turn(action, s0, s1)
             rule, sign = 3, Sign.NEG if bad else Sign.POS
         self._store(sign, make_word(s0, action), rule, t_ms)
 
-    def _turning_inward(self, action: int, s1: int) -> bool:
-        """Variant ``inward``: whether a pivot left the target for a state where only the
-        half of the row it turns to sees the line (L: sensors 1 and 2, R: 3 and 4).  On a
-        straight a pivot moves the line across the row the other way (L toward sensor 4);
-        one that leaves it on its own side met a line turning that way, a corner's vertex,
-        and follows it."""
-        if not self.inward:
-            return False
-        seen = seen_mask(s1)
-        half = _LEFT_HALF if action == Action.L else _RIGHT_HALF if action == Action.R else 0
-        return bool(half and seen) and not seen & ~half
+    def _following_the_turn(self, action: int, s0: int, s1: int) -> bool:
+        """Variants ``inward`` and ``chase``: whether a pivot that left the target (from S0
+        to S1) followed a line turning its way.  On a straight a pivot moves the line
+        across the row the other way (L toward sensor 4), into sight.  ``inward``: S1
+        still sees the line, on the half the pivot turns to only (L: sensors 1 and 2, R:
+        3 and 4), so the line moved the pivot's way, a corner's vertex.  ``chase``: S1 has
+        lost it, and S0 saw it on that half only: it ran out past the edge the pivot
+        turns to, as at a vertex the row has passed."""
+        if s1 & S_MASK == LINE_LOST:
+            return self.chase and _on_turned_half(action, seen_mask(s0))
+        return self.inward and _on_turned_half(action, seen_mask(s1))
 
     def _rule5(self, t_ms: int) -> Drive:
         self._store(Sign.NEG, make_word(self.hold_s, self.hold_action), 5, t_ms)

@@ -130,6 +130,11 @@ class Features:
     #: its (-): a pivot moves the line the other way across the row on a straight, so one
     #: that leaves it on its own side met a line turning that way, at a corner's vertex.
     inward: bool = False
+    #: With ``strict``: a pivot from the target that loses the line, where the state it
+    #: began in saw the line on the half it turns to only, is rule 3's (+)example: on a
+    #: straight that pivot brings the line into sight, so losing it the line ran out past
+    #: that edge, at a corner's vertex the row had passed; the teacher pivots there too.
+    chase: bool = False
 
 
 FORWARD_MOVES = (Action.F, Action.L, Action.R)
@@ -176,4 +181,5 @@ def features_of(bits: int) -> Features:
         fleeting=_on(bits, "fleeting"),
         away=_on(bits, "away"),
         inward=_on(bits, "inward"),
+        chase=_on(bits, "chase"),
     )

@@ -87,6 +87,8 @@ FEATURES: tuple[FeatureBit, ...] = (
                            "loses the line, not held until it finds it again", ("patient",)),
     FeatureBit(32, "inward", "a pivot that leaves the target with the line on the half it turns to only is "
                              "a (+)example: the line turned that way and the pivot follows it", ("strict",)),
+    FeatureBit(33, "chase", "a pivot that loses the line from the target, where only the half it turns to "
+                            "saw it, is a (+)example: the line ran out that way at a corner", ("strict",)),
 )
 
 #: The memory pairs a variant's state carries, in word order (pair 1 first).

@@ -34,7 +34,7 @@ static struct {
 
 #define LINE_LOST   0xAA       /* every sensor "does not see": 10 10 10 10 */
 #define INNER_SENSORS 0x06     /* seen-mask bits of sensors 2 and 3 (bit k-1: sensor k) */
-#define LEFT_HALF   0x03       /* variants away, inward: seen-mask bits of sensors 1 and 2 */
+#define LEFT_HALF   0x03       /* variants away, inward, chase: seen-mask bits of sensors 1 and 2 */
 #define RIGHT_HALF  0x0C       /* ... of sensors 3 and 4 */
 #define STATE_MASK  0x0FFF     /* a word's state: 8 sensor bits, then 2 memory pairs */
 #define SEEN_BITS   0x0F
@@ -505,20 +505,29 @@ void on_revise(uint8_t sign, uint16_t word)
     emit_event(learner.t_ms, EV_REVISED, sign, 0, word);
 }
 
-/* Variant inward: whether a pivot left the target for a state where only the half of
- * the row it turns to sees the line (L: sensors 1 and 2, R: 3 and 4).  On a straight a
- * pivot moves the line across the row the other way; one that leaves it on its own
- * side met a line turning that way, a corner's vertex, and follows it. */
-static bool turning_inward(uint8_t action, uint16_t s1)
+/* Whether the seen mask has the line on the half of the row a pivot turns to only
+ * (L: sensors 1 and 2, R: 3 and 4); false for F, B and a line out of sight. */
+static bool on_turned_half(uint8_t action, uint8_t seen)
 {
-    uint8_t seen = seen_mask((uint8_t)s1);
-    if (!on(FEAT_INWARD) || !seen)
+    if (!seen)
         return false;
     if (action == ACT_L)
         return !(seen & (uint8_t)~LEFT_HALF);
     if (action == ACT_R)
         return !(seen & (uint8_t)~RIGHT_HALF);
     return false;
+}
+
+/* Variants inward and chase: whether a pivot that left the target (s0 to s1) followed
+ * a line turning its way.  On a straight a pivot moves the line across the row the
+ * other way, into sight.  inward: s1 still sees it, on the half the pivot turns to
+ * only, so it moved the pivot's way, a corner's vertex.  chase: s1 has lost it and s0
+ * saw it on that half only: it ran out past the edge the pivot turns to. */
+static bool following_the_turn(uint8_t action, uint16_t s0, uint16_t s1)
+{
+    if ((uint8_t)s1 == LINE_LOST)
+        return on(FEAT_CHASE) && on_turned_half(action, seen_mask((uint8_t)s0));
+    return on(FEAT_INWARD) && on_turned_half(action, seen_mask((uint8_t)s1));
 }
 
 /* Rules 1-4: S changed from s0 to s1 while `action` was held. */
@@ -534,7 +543,7 @@ static void classify(uint16_t s0, uint8_t action, uint16_t s1, uint32_t t_ms)
         sign = SIGN_POS;
     } else {
         rule = 3;
-        sign = on(FEAT_STRICT) && !turning_inward(action, s1) ? SIGN_NEG : SIGN_POS;
+        sign = on(FEAT_STRICT) && !following_the_turn(action, s0, s1) ? SIGN_NEG : SIGN_POS;
     }
     store(sign, make_word(s0, action), rule, t_ms, true);
 }

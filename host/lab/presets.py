@@ -236,3 +236,8 @@ register("memory_v9", ("forward", "closed", "strict", "ban", "goal", "analogy", 
                        "toward", "away", "inward"),
          "memory_v8 with a pivot that leaves the target with the line on the half it turns to "
          "judged good: at a corner's vertex the line turned that way")
+register("memory_v10", ("forward", "closed", "strict", "ban", "goal", "analogy", "cases", "untried", "exact",
+                        "retreat", "sighted", "patient", "steady", "brief", "ahead", "revise", "astern", "settle",
+                        "spent", "toward", "away", "inward", "chase"),
+         "memory_v9 with a pivot that loses the line from the target, where only the half it turns "
+         "to saw it, judged good: the line ran out that way at a corner")

@@ -155,6 +155,9 @@ OTHERS = [
     # A pivot that leaves the target with the line on its own side judged good: a bit of
     # the feature field's second word.
     ("jsm_v1+strict+inward", ConflictPolicy.SPECIFIC, "P2"),
+    # ... and one that loses the line from its own side: a case whose frames change
+    # with it in its 600 ticks.
+    ("jsm_v1+strict+chase", ConflictPolicy.SPECIFIC, "P1 OR P2 OR P3 OR P4"),
 ]
 
 

@@ -707,3 +707,38 @@ def test_inward_calls_a_pivot_that_leaves_the_target_with_the_line_on_its_own_si
         assert verdicts(inward, after, move) == [(Sign.NEG, 3)], (after, move)
     # Without strict, rule 3 is a (+)example anyway: inward needs strict.
     assert verdicts(on('forward', 'closed'), (1, 0, 0, 0), Action.R) == [(Sign.POS, 3)]
+
+
+def test_chase_calls_a_pivot_that_loses_the_line_from_its_own_side_good() -> None:
+    # Under the soft target a rule pivots in a state on the target and the line is lost.
+    # With strict that is rule 3, a (-)example.  With chase, a pivot that began with the
+    # line on the half it turns to only (a straight would have brought it into sight) lost
+    # it past that edge, at a corner's vertex: a (+)example.
+    soft = "P1 OR P2 OR P3 OR P4"
+
+    def verdicts(variant: int, before: tuple[int, int, int, int], move: int) -> list[tuple[int, int]]:
+        learner, out = make(variant, seed=5, target=soft)
+        s = sensor_vector(tuple(bool(x) for x in before))  # type: ignore[arg-type]
+        learner.kb.hypotheses(Sign.POS).append(make_word(s, move))
+        t = 0
+        for frame in (before,) * 3 + ((0, 0, 0, 0),) * 3:
+            learner.on_sensors(t, adc(*frame))
+            t += 10
+        return [(e.sign, e.rule) for e in _examples(out) if e.word == make_word(s, move)]
+
+    strict = on('forward', 'closed', 'strict')
+    chase = strict | on('chase')
+    for before, move in (((1, 0, 0, 0), Action.L), ((1, 1, 0, 0), Action.L), ((0, 0, 0, 1), Action.R),
+                         ((0, 0, 1, 1), Action.R)):
+        assert verdicts(strict, before, move) == [(Sign.NEG, 3)], (before, move)
+        assert verdicts(chase, before, move) == [(Sign.POS, 3)], (before, move)
+    # The line on the other half or on both before, or no pivot: rule 3 as strict has it.
+    for before, move in (((1, 0, 0, 0), Action.R), ((0, 1, 1, 0), Action.L), ((1, 1, 0, 0), Action.F)):
+        assert verdicts(chase, before, move) == [(Sign.NEG, 3)], (before, move)
+    # chase judges only the loss; a pivot that keeps the line in sight is inward's.
+    learner, out = make(chase, seed=5, target="P2")
+    s = sensor_vector((True, True, False, False))
+    learner.kb.hypotheses(Sign.POS).append(make_word(s, Action.L))
+    for t, frame in enumerate(((1, 1, 0, 0),) * 3 + ((1, 0, 0, 0),) * 3):
+        learner.on_sensors(10 * t, adc(*frame))
+    assert [(e.sign, e.rule) for e in _examples(out) if e.word == make_word(s, Action.L)] == [(Sign.NEG, 3)]
