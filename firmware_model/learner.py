@@ -72,10 +72,14 @@ _LEFT_HALF = 0b0011
 _RIGHT_HALF = 0b1100
 
 
-def _on_turned_half(action: int, seen: int) -> bool:
-    """Whether the seen mask has the line on the half of the row a pivot turns to only
-    (L: sensors 1 and 2, R: 3 and 4); False for F, B and a line out of sight."""
-    half = _LEFT_HALF if action == Action.L else _RIGHT_HALF if action == Action.R else 0
+#: The half of the row a pivot turns to (inward, chase) and the one it turns away from (away).
+_TURNED_TO = {Action.L: _LEFT_HALF, Action.R: _RIGHT_HALF}
+_TURNED_FROM = {Action.L: _RIGHT_HALF, Action.R: _LEFT_HALF}
+
+
+def _within_half(seen: int, half: int) -> bool:
+    """Whether the seen mask has the line in that half of the row only; False for no
+    half (F, B) and for a line out of sight."""
     return bool(half and seen) and not seen & ~half
 
 
@@ -372,9 +376,7 @@ class Learner:
         again from the other edge, the robot turned round and heading back."""
         if not self.away or s & S_MASK != LINE_LOST:
             return False
-        seen = seen_mask(self.hold_s)
-        half = _LEFT_HALF if self.hold_action == Action.R else _RIGHT_HALF if self.hold_action == Action.L else 0
-        return bool(half and seen) and not seen & ~half
+        return _within_half(seen_mask(self.hold_s), _TURNED_FROM.get(self.hold_action, 0))
 
     def _steady(self) -> bool:
         """Variant ``steady``: a rule's move off the target is on its way as a draw is, so
@@ -656,9 +658,10 @@ class Learner:
         3 and 4), so the line moved the pivot's way, a corner's vertex.  ``chase``: S1 has
         lost it, and S0 saw it on that half only: it ran out past the edge the pivot
         turns to, as at a vertex the row has passed."""
+        half = _TURNED_TO.get(action, 0)
         if s1 & S_MASK == LINE_LOST:
-            return self.chase and _on_turned_half(action, seen_mask(s0))
-        return self.inward and _on_turned_half(action, seen_mask(s1))
+            return self.chase and _within_half(seen_mask(s0), half)
+        return self.inward and _within_half(seen_mask(s1), half)
 
     def _rule5(self, t_ms: int) -> Drive:
         self._store(Sign.NEG, make_word(self.hold_s, self.hold_action), 5, t_ms)

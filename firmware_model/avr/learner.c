@@ -505,17 +505,23 @@ void on_revise(uint8_t sign, uint16_t word)
     emit_event(learner.t_ms, EV_REVISED, sign, 0, word);
 }
 
-/* Whether the seen mask has the line on the half of the row a pivot turns to only
- * (L: sensors 1 and 2, R: 3 and 4); false for F, B and a line out of sight. */
-static bool on_turned_half(uint8_t action, uint8_t seen)
+/* The half of the row a pivot turns to (inward, chase; 0 for F and B); the one it
+ * turns away from (away) is the other half. */
+static uint8_t turned_to(uint8_t action)
 {
-    if (!seen)
-        return false;
-    if (action == ACT_L)
-        return !(seen & (uint8_t)~LEFT_HALF);
-    if (action == ACT_R)
-        return !(seen & (uint8_t)~RIGHT_HALF);
-    return false;
+    return action == ACT_L ? LEFT_HALF : action == ACT_R ? RIGHT_HALF : 0;
+}
+
+static uint8_t turned_from(uint8_t action)
+{
+    return action == ACT_L ? RIGHT_HALF : action == ACT_R ? LEFT_HALF : 0;
+}
+
+/* Whether the seen mask has the line in that half of the row only; false for no half
+ * and for a line out of sight. */
+static bool within_half(uint8_t seen, uint8_t half)
+{
+    return half && seen && !(seen & (uint8_t)~half);
 }
 
 /* Variants inward and chase: whether a pivot that left the target (s0 to s1) followed
@@ -526,8 +532,8 @@ static bool on_turned_half(uint8_t action, uint8_t seen)
 static bool following_the_turn(uint8_t action, uint16_t s0, uint16_t s1)
 {
     if ((uint8_t)s1 == LINE_LOST)
-        return on(FEAT_CHASE) && on_turned_half(action, seen_mask((uint8_t)s0));
-    return on(FEAT_INWARD) && on_turned_half(action, seen_mask((uint8_t)s1));
+        return on(FEAT_CHASE) && within_half(seen_mask((uint8_t)s0), turned_to(action));
+    return on(FEAT_INWARD) && within_half(seen_mask((uint8_t)s1), turned_to(action));
 }
 
 /* Rules 1-4: S changed from s0 to s1 while `action` was held. */
@@ -583,14 +589,9 @@ static uint16_t brief(void)
  * out past that edge, and the pivot meets it again only from the other, turned round. */
 static bool lost_turning_away(uint16_t s)
 {
-    uint8_t seen = seen_mask((uint8_t)st.hold_s);
-    if (!on(FEAT_AWAY) || (uint8_t)s != LINE_LOST || !seen)
+    if (!on(FEAT_AWAY) || (uint8_t)s != LINE_LOST)
         return false;
-    if (st.hold_action == ACT_R)
-        return !(seen & (uint8_t)~LEFT_HALF);
-    if (st.hold_action == ACT_L)
-        return !(seen & (uint8_t)~RIGHT_HALF);
-    return false;
+    return within_half(seen_mask((uint8_t)st.hold_s), turned_from(st.hold_action));
 }
 
 /* Variant patient: a draw that left one off-target state for another is still on its
