@@ -135,6 +135,11 @@ class Features:
     #: straight that pivot brings the line into sight, so losing it the line ran out past
     #: that edge, at a corner's vertex the row had passed; the teacher pivots there too.
     chase: bool = False
+    #: With ``strict``: a pivot from the target that loses the line, where three sensors
+    #: saw it, two of them on the half it turns to, is rule 3's (+)example: a 2 cm line
+    #: covers three sensors only where a segment crosses the row, at a corner's vertex,
+    #: and the segment that goes on lies on that half.
+    vertex: bool = False
 
 
 FORWARD_MOVES = (Action.F, Action.L, Action.R)
@@ -182,4 +187,5 @@ def features_of(bits: int) -> Features:
         away=_on(bits, "away"),
         inward=_on(bits, "inward"),
         chase=_on(bits, "chase"),
+        vertex=_on(bits, "vertex"),
     )

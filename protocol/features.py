@@ -89,6 +89,9 @@ FEATURES: tuple[FeatureBit, ...] = (
                              "a (+)example: the line turned that way and the pivot follows it", ("strict",)),
     FeatureBit(33, "chase", "a pivot that loses the line from the target, where only the half it turns to "
                             "saw it, is a (+)example: the line ran out that way at a corner", ("strict",)),
+    FeatureBit(34, "vertex", "a pivot that loses the line from the target, where three sensors saw it, two of "
+                             "them on the half it turns to, is a (+)example: the row was on a corner's vertex",
+               ("strict",)),
 )
 
 #: The memory pairs a variant's state carries, in word order (pair 1 first).

@@ -192,7 +192,8 @@
 #define FEAT_AWAY                    (1ULL << 31)  /* a pivot away from a line seen on one half of the row only is judged when it loses the line, not held until it finds it again */
 #define FEAT_INWARD                  (1ULL << 32)  /* a pivot that leaves the target with the line on the half it turns to only is a (+)example: the line turned that way and the pivot follows it */
 #define FEAT_CHASE                   (1ULL << 33)  /* a pivot that loses the line from the target, where only the half it turns to saw it, is a (+)example: the line ran out that way at a corner */
-#define FEAT_KNOWN_MASK              0x00000003FFFFFFFFULL
+#define FEAT_VERTEX                  (1ULL << 34)  /* a pivot that loses the line from the target, where three sensors saw it, two of them on the half it turns to, is a (+)example: the row was on a corner's vertex */
+#define FEAT_KNOWN_MASK              0x00000007FFFFFFFFULL
 /* {switch, any of these}: one row per need of a switch ("a|b": either will do);
  * an image with a switch and none of the switches of one of its rows is refused. */
 #define FEATURE_NEEDS_TABLE \
@@ -212,9 +213,10 @@
     {FEAT_TOWARD, 0x0000000000002000ULL}, \
     {FEAT_AWAY, 0x0000000000000100ULL}, \
     {FEAT_INWARD, 0x0000000000000020ULL}, \
-    {FEAT_CHASE, 0x0000000000000020ULL} \
+    {FEAT_CHASE, 0x0000000000000020ULL}, \
+    {FEAT_VERTEX, 0x0000000000000020ULL} \
 
-#define FEATURE_NEEDS_COUNT          17
+#define FEATURE_NEEDS_COUNT          18
 
 /* --- DJSM runtime constants (firmware_model/learner.py, rng.py) --- */
 #define CROSSING_GAP_MS              100

@@ -524,15 +524,20 @@ static bool within_half(uint8_t seen, uint8_t half)
     return half && seen && !(seen & (uint8_t)~half);
 }
 
-/* Variants inward and chase: whether a pivot that left the target (s0 to s1) followed
+/* Variants inward, chase and vertex: whether a pivot that left the target (s0 to s1) followed
  * a line turning its way.  On a straight a pivot moves the line across the row the
  * other way, into sight.  inward: s1 still sees it, on the half the pivot turns to
  * only, so it moved the pivot's way, a corner's vertex.  chase: s1 has lost it and s0
- * saw it on that half only: it ran out past the edge the pivot turns to. */
+ * saw it on that half only: it ran out past the edge the pivot turns to.  vertex: s1
+ * has lost it and s0 saw it under three sensors, two on that half: a corner's vertex,
+ * the segment that goes on on that half. */
 static bool following_the_turn(uint8_t action, uint16_t s0, uint16_t s1)
 {
-    if ((uint8_t)s1 == LINE_LOST)
-        return on(FEAT_CHASE) && within_half(seen_mask((uint8_t)s0), turned_to(action));
+    if ((uint8_t)s1 == LINE_LOST) {
+        uint8_t seen = seen_mask((uint8_t)s0), half = turned_to(action);
+        return (on(FEAT_CHASE) && within_half(seen, half))
+            || (on(FEAT_VERTEX) && popcount8(seen) == 3 && popcount8(seen & half) == 2);
+    }
     return on(FEAT_INWARD) && within_half(seen_mask((uint8_t)s1), turned_to(action));
 }
 

@@ -241,3 +241,8 @@ register("memory_v10", ("forward", "closed", "strict", "ban", "goal", "analogy",
                         "spent", "toward", "away", "inward", "chase"),
          "memory_v9 with a pivot that loses the line from the target, where only the half it turns "
          "to saw it, judged good: the line ran out that way at a corner")
+register("memory_v11", ("forward", "closed", "strict", "ban", "goal", "analogy", "cases", "untried", "exact",
+                        "retreat", "sighted", "patient", "steady", "brief", "ahead", "revise", "astern", "settle",
+                        "spent", "toward", "away", "inward", "chase", "vertex"),
+         "memory_v10 with a pivot that loses the line from a corner's vertex (three sensors seeing, "
+         "two on the half it turns to) judged good: the segment that goes on lies that way")

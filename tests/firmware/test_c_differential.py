@@ -158,6 +158,8 @@ OTHERS = [
     # ... and one that loses the line from its own side: a case whose frames change
     # with it in its 600 ticks.
     ("jsm_v1+strict+chase", ConflictPolicy.SPECIFIC, "P1 OR P2 OR P3 OR P4"),
+    # ... and one that loses the line from a corner's vertex, three sensors seeing.
+    ("jsm_v1+strict+vertex", ConflictPolicy.SPECIFIC, "P2"),
 ]
 
 

@@ -742,3 +742,38 @@ def test_chase_calls_a_pivot_that_loses_the_line_from_its_own_side_good() -> Non
     for t, frame in enumerate(((1, 1, 0, 0),) * 3 + ((1, 0, 0, 0),) * 3):
         learner.on_sensors(10 * t, adc(*frame))
     assert [(e.sign, e.rule) for e in _examples(out) if e.word == make_word(s, Action.L)] == [(Sign.NEG, 3)]
+
+
+def test_vertex_calls_a_pivot_that_loses_the_line_from_a_corners_vertex_good() -> None:
+    # Under P2 a rule pivots where three sensors see the line (a segment across the row,
+    # a corner's vertex) and the line is lost.  With strict, and with chase (the line was
+    # on both halves), that is rule 3, a (-)example.  With vertex, a pivot toward the half
+    # with two of the three is following the segment that goes on: a (+)example.
+    def verdicts(variant: int, before: tuple[int, int, int, int], move: int) -> list[tuple[int, int]]:
+        learner, out = make(variant, seed=5, target="P2")
+        s = sensor_vector(tuple(bool(x) for x in before))  # type: ignore[arg-type]
+        learner.kb.hypotheses(Sign.POS).append(make_word(s, move))
+        t = 0
+        for frame in (before,) * 3 + ((0, 0, 0, 0),) * 3:
+            learner.on_sensors(t, adc(*frame))
+            t += 10
+        return [(e.sign, e.rule) for e in _examples(out) if e.word == make_word(s, move)]
+
+    chase = on('forward', 'closed', 'strict', 'chase')
+    vertex = on('forward', 'closed', 'strict', 'vertex')
+    for before, move in (((0, 1, 1, 1), Action.R), ((1, 1, 1, 0), Action.L)):
+        assert verdicts(chase, before, move) == [(Sign.NEG, 3)], (before, move)
+        assert verdicts(vertex, before, move) == [(Sign.POS, 3)], (before, move)
+    # Toward the half with one of the three, all four seeing, two sensors, no pivot, or
+    # the line on one half only (chase's, not vertex's): rule 3 as strict has it.
+    for before, move in (((0, 1, 1, 1), Action.L), ((1, 1, 1, 0), Action.R), ((1, 1, 1, 1), Action.L),
+                         ((1, 1, 1, 1), Action.R), ((0, 1, 1, 0), Action.R), ((0, 1, 1, 1), Action.F),
+                         ((1, 1, 0, 0), Action.L)):
+        assert verdicts(vertex, before, move) == [(Sign.NEG, 3)], (before, move)
+    # A pivot from the vertex that keeps the line in sight is judged as before (rule 4 here).
+    learner, out = make(vertex, seed=5, target="P2")
+    s = sensor_vector((False, True, True, True))
+    learner.kb.hypotheses(Sign.POS).append(make_word(s, Action.L))
+    for t, frame in enumerate(((0, 1, 1, 1),) * 3 + ((0, 0, 1, 1),) * 3):
+        learner.on_sensors(10 * t, adc(*frame))
+    assert [(e.sign, e.rule) for e in _examples(out) if e.word == make_word(s, Action.L)] == [(Sign.NEG, 3)]
