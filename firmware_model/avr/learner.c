@@ -42,7 +42,18 @@ static struct {
 #define GREW_L      0x20
 #define GREW_R      0x40
 
-static inline bool on(uint64_t feature) { return (st.features & feature) != 0; }
+/* A switch is one bit of the 64-bit field (every caller names one FEAT_ constant):
+ * test the one byte it is in, a byte load and AND on the AVR, not an AND of eight
+ * bytes; the bit's place folds at compile time.  Byte i holds bits 8i..8i+7 on a
+ * little-endian CPU, as the AVR and the machines the native build runs on are. */
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ != __ORDER_LITTLE_ENDIAN__
+#error "on() reads the feature field byte by byte, little-endian"
+#endif
+static inline __attribute__((always_inline)) bool on(uint64_t feature)
+{
+    uint8_t bit = (uint8_t)__builtin_ctzll(feature);
+    return (((const uint8_t *)&st.features)[bit >> 3] >> (bit & 7)) & 1;
+}
 
 /* Time comparisons as the model's unbounded integers: a clock that went back
  * counts as a negative age. */
