@@ -681,20 +681,27 @@ def test_away_judges_a_pivot_that_lost_the_line_it_turned_away_from_at_the_loss(
         assert verdicts(away, sees, move) == [(Sign.POS, 2)], (sees, move)
 
 
+def _verdicts_of_a_rules_move(variant: int, target: str, before: tuple[int, int, int, int],
+                              after: tuple[int, int, int, int], move: int) -> list[tuple[int, int]]:
+    """The (sign, rule) of each example of a (+)hypothesis's ``move`` in state ``before``,
+    held for three ticks there and three in ``after``."""
+    learner, out = make(variant, seed=5, target=target)
+    s = sensor_vector(tuple(bool(x) for x in before))  # type: ignore[arg-type]
+    learner.kb.hypotheses(Sign.POS).append(make_word(s, move))
+    for t, frame in enumerate((before,) * 3 + (after,) * 3):
+        learner.on_sensors(10 * t, adc(*frame))
+    return [(e.sign, e.rule) for e in _examples(out) if e.word == make_word(s, move)]
+
+
+LOST = (0, 0, 0, 0)
+
+
 def test_inward_calls_a_pivot_that_leaves_the_target_with_the_line_on_its_own_side_good() -> None:
     # Under P2 a rule pivots in "sensors 1 and 2" (on the target), and the next state is
     # off it.  With strict that is rule 3, a (-)example.  With inward, a pivot that left
     # the line on the half it turns to only met a line turning that way: a (+)example.
     def verdicts(variant: int, after: tuple[int, int, int, int], move: int) -> list[tuple[int, int]]:
-        learner, out = make(variant, seed=5, target="P2")
-        before = (1, 1, 0, 0)
-        s = sensor_vector(tuple(bool(x) for x in before))  # type: ignore[arg-type]
-        learner.kb.hypotheses(Sign.POS).append(make_word(s, move))
-        t = 0
-        for frame in (before,) * 3 + (after,) * 3:
-            learner.on_sensors(t, adc(*frame))
-            t += 10
-        return [(e.sign, e.rule) for e in _examples(out) if e.word == make_word(s, move)]
+        return _verdicts_of_a_rules_move(variant, "P2", (1, 1, 0, 0), after, move)
 
     strict = on('forward', 'closed', 'strict')
     inward = strict | on('inward')
@@ -702,7 +709,7 @@ def test_inward_calls_a_pivot_that_leaves_the_target_with_the_line_on_its_own_si
         assert verdicts(strict, after, move) == [(Sign.NEG, 3)], (after, move)
         assert verdicts(inward, after, move) == [(Sign.POS, 3)], (after, move)
     # The line on the other half, on both, lost, or no pivot: rule 3 as strict has it.
-    for after, move in (((1, 0, 0, 0), Action.R), ((1, 0, 0, 1), Action.L), ((0, 0, 0, 0), Action.L),
+    for after, move in (((1, 0, 0, 0), Action.R), ((1, 0, 0, 1), Action.L), (LOST, Action.L),
                         ((1, 0, 0, 0), Action.F)):
         assert verdicts(inward, after, move) == [(Sign.NEG, 3)], (after, move)
     # Without strict, rule 3 is a (+)example anyway: inward needs strict.
@@ -714,17 +721,8 @@ def test_chase_calls_a_pivot_that_loses_the_line_from_its_own_side_good() -> Non
     # With strict that is rule 3, a (-)example.  With chase, a pivot that began with the
     # line on the half it turns to only (a straight would have brought it into sight) lost
     # it past that edge, at a corner's vertex: a (+)example.
-    soft = "P1 OR P2 OR P3 OR P4"
-
     def verdicts(variant: int, before: tuple[int, int, int, int], move: int) -> list[tuple[int, int]]:
-        learner, out = make(variant, seed=5, target=soft)
-        s = sensor_vector(tuple(bool(x) for x in before))  # type: ignore[arg-type]
-        learner.kb.hypotheses(Sign.POS).append(make_word(s, move))
-        t = 0
-        for frame in (before,) * 3 + ((0, 0, 0, 0),) * 3:
-            learner.on_sensors(t, adc(*frame))
-            t += 10
-        return [(e.sign, e.rule) for e in _examples(out) if e.word == make_word(s, move)]
+        return _verdicts_of_a_rules_move(variant, "P1 OR P2 OR P3 OR P4", before, LOST, move)
 
     strict = on('forward', 'closed', 'strict')
     chase = strict | on('chase')
@@ -736,12 +734,7 @@ def test_chase_calls_a_pivot_that_loses_the_line_from_its_own_side_good() -> Non
     for before, move in (((1, 0, 0, 0), Action.R), ((0, 1, 1, 0), Action.L), ((1, 1, 0, 0), Action.F)):
         assert verdicts(chase, before, move) == [(Sign.NEG, 3)], (before, move)
     # chase judges only the loss; a pivot that keeps the line in sight is inward's.
-    learner, out = make(chase, seed=5, target="P2")
-    s = sensor_vector((True, True, False, False))
-    learner.kb.hypotheses(Sign.POS).append(make_word(s, Action.L))
-    for t, frame in enumerate(((1, 1, 0, 0),) * 3 + ((1, 0, 0, 0),) * 3):
-        learner.on_sensors(10 * t, adc(*frame))
-    assert [(e.sign, e.rule) for e in _examples(out) if e.word == make_word(s, Action.L)] == [(Sign.NEG, 3)]
+    assert _verdicts_of_a_rules_move(chase, "P2", (1, 1, 0, 0), (1, 0, 0, 0), Action.L) == [(Sign.NEG, 3)]
 
 
 def test_vertex_calls_a_pivot_that_loses_the_line_from_a_corners_vertex_good() -> None:
@@ -750,14 +743,7 @@ def test_vertex_calls_a_pivot_that_loses_the_line_from_a_corners_vertex_good() -
     # on both halves), that is rule 3, a (-)example.  With vertex, a pivot toward the half
     # with two of the three is following the segment that goes on: a (+)example.
     def verdicts(variant: int, before: tuple[int, int, int, int], move: int) -> list[tuple[int, int]]:
-        learner, out = make(variant, seed=5, target="P2")
-        s = sensor_vector(tuple(bool(x) for x in before))  # type: ignore[arg-type]
-        learner.kb.hypotheses(Sign.POS).append(make_word(s, move))
-        t = 0
-        for frame in (before,) * 3 + ((0, 0, 0, 0),) * 3:
-            learner.on_sensors(t, adc(*frame))
-            t += 10
-        return [(e.sign, e.rule) for e in _examples(out) if e.word == make_word(s, move)]
+        return _verdicts_of_a_rules_move(variant, "P2", before, LOST, move)
 
     chase = on('forward', 'closed', 'strict', 'chase')
     vertex = on('forward', 'closed', 'strict', 'vertex')
@@ -770,10 +756,5 @@ def test_vertex_calls_a_pivot_that_loses_the_line_from_a_corners_vertex_good() -
                          ((1, 1, 1, 1), Action.R), ((0, 1, 1, 0), Action.R), ((0, 1, 1, 1), Action.F),
                          ((1, 1, 0, 0), Action.L)):
         assert verdicts(vertex, before, move) == [(Sign.NEG, 3)], (before, move)
-    # A pivot from the vertex that keeps the line in sight is judged as before (rule 4 here).
-    learner, out = make(vertex, seed=5, target="P2")
-    s = sensor_vector((False, True, True, True))
-    learner.kb.hypotheses(Sign.POS).append(make_word(s, Action.L))
-    for t, frame in enumerate(((0, 1, 1, 1),) * 3 + ((0, 0, 1, 1),) * 3):
-        learner.on_sensors(10 * t, adc(*frame))
-    assert [(e.sign, e.rule) for e in _examples(out) if e.word == make_word(s, Action.L)] == [(Sign.NEG, 3)]
+    # A pivot from the vertex that keeps the line in sight is judged as before (rule 3 here).
+    assert _verdicts_of_a_rules_move(vertex, "P2", (0, 1, 1, 1), (0, 0, 1, 1), Action.L) == [(Sign.NEG, 3)]
