@@ -67,7 +67,8 @@ _GREW_L = 0x20  # the line grew from at most two sensors to three, on the left
 _GREW_R = 0x40  # ... on the right
 #: The seen mask's bits of the inner sensors, 2 and 3 (bit k-1: sensor k).
 _INNER = 0b0110
-#: Variants away, inward, chase and vertex: the seen mask's bits of the row's left half (sensors 1, 2) and right half (3, 4).
+#: Variants away, inward, chase and vertex: the seen mask's bits of the row's left half
+#: (sensors 1, 2) and right half (3, 4).
 _LEFT_HALF = 0b0011
 _RIGHT_HALF = 0b1100
 
@@ -652,15 +653,15 @@ class Learner:
         self._store(sign, make_word(s0, action), rule, t_ms)
 
     def _following_the_turn(self, action: int, s0: int, s1: int) -> bool:
-        """Variants ``inward``, ``chase`` and ``vertex``: whether a pivot that left the target (from S0
-        to S1) followed a line turning its way.  On a straight a pivot moves the line
-        across the row the other way (L toward sensor 4), into sight.  ``inward``: S1
-        still sees the line, on the half the pivot turns to only (L: sensors 1 and 2, R:
-        3 and 4), so the line moved the pivot's way, a corner's vertex.  ``chase``: S1 has
-        lost it, and S0 saw it on that half only: it ran out past the edge the pivot
-        turns to, as at a vertex the row has passed.  ``vertex``: S1 has lost it, and S0
-        saw it under three sensors, two on that half: the row lay on a corner's vertex,
-        the segment that goes on on that half."""
+        """Variants ``inward``, ``chase`` and ``vertex``: whether a pivot that left the
+        target (from S0 to S1) followed a line turning its way.  On a straight a pivot
+        moves the line across the row the other way (L toward sensor 4), into sight.
+        ``inward``: S1 still sees the line, on the half the pivot turns to only (L:
+        sensors 1 and 2, R: 3 and 4), so the line moved the pivot's way, a corner's
+        vertex.  ``chase``: S1 has lost it, and S0 saw it on that half only: it ran out
+        past the edge the pivot turns to, as at a vertex the row has passed.
+        ``vertex``: S1 has lost it, and S0 saw it under three sensors, two on that half:
+        the row lay on a corner's vertex, the segment that goes on on that half."""
         half = _TURNED_TO.get(action, 0)
         if s1 & S_MASK == LINE_LOST:
             seen = seen_mask(s0)

@@ -535,13 +535,13 @@ static bool within_half(uint8_t seen, uint8_t half)
     return half && seen && !(seen & (uint8_t)~half);
 }
 
-/* Variants inward, chase and vertex: whether a pivot that left the target (s0 to s1) followed
- * a line turning its way.  On a straight a pivot moves the line across the row the
- * other way, into sight.  inward: s1 still sees it, on the half the pivot turns to
- * only, so it moved the pivot's way, a corner's vertex.  chase: s1 has lost it and s0
- * saw it on that half only: it ran out past the edge the pivot turns to.  vertex: s1
- * has lost it and s0 saw it under three sensors, two on that half: a corner's vertex,
- * the segment that goes on on that half. */
+/* Variants inward, chase and vertex: whether a pivot that left the target (s0 to
+ * s1) followed a line turning its way.  On a straight a pivot moves the line across
+ * the row the other way, into sight.  inward: s1 still sees it, on the half the pivot
+ * turns to only, so it moved the pivot's way, a corner's vertex.  chase: s1 has lost
+ * it and s0 saw it on that half only: it ran out past the edge the pivot turns to.
+ * vertex: s1 has lost it and s0 saw it under three sensors, two on that half: a
+ * corner's vertex, the segment that goes on on that half. */
 static bool following_the_turn(uint8_t action, uint16_t s0, uint16_t s1)
 {
     if ((uint8_t)s1 == LINE_LOST) {
