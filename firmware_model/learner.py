@@ -67,7 +67,7 @@ _GREW_L = 0x20  # the line grew from at most two sensors to three, on the left
 _GREW_R = 0x40  # ... on the right
 #: The seen mask's bits of the inner sensors, 2 and 3 (bit k-1: sensor k).
 _INNER = 0b0110
-#: Variants away, inward, chase and vertex: the seen mask's bits of the row's left half
+#: Variants away, inward, chase, vertex and seek: the seen mask's bits of the row's left half
 #: (sensors 1, 2) and right half (3, 4).
 _LEFT_HALF = 0b0011
 _RIGHT_HALF = 0b1100
@@ -157,6 +157,7 @@ class Learner:
         self.inward = features.inward
         self.chase = features.chase
         self.vertex = features.vertex
+        self.seek = features.seek
         #: Variant settle: a judgement waiting for the tick after a change of S,
         #: (S held, its move, the S it changed to); None when none waits.
         self.passing: tuple[int, int, int] | None = None
@@ -583,7 +584,7 @@ class Learner:
         if self.untried and self.mode == Mode.LEARN_RL:
             tried = self._exact_bits(Sign.POS, s) | self._exact_bits(Sign.NEG, s)
             fresh = [a for a in moves if not tried & action_bit(a)]
-            turn = self._toward(s, fresh)
+            turn = self._toward(s, fresh) or self._seek(s, fresh)
             if turn:
                 return turn
             if self._ahead(s, fresh):
@@ -621,6 +622,17 @@ class Learner:
             return 0
         seen = seen_mask(s)
         turn = Action.L if seen == 0b0001 else Action.R if seen == 0b1000 else 0
+        return turn if turn in fresh else 0
+
+    def _seek(self, s: int, fresh: Sequence[int]) -> int:
+        """Variant ``seek``: in a state off the target with the line on one half of the row
+        only, the pivot toward that half, first among the untried moves ``fresh`` (0:
+        none).  F there drives off the line, and its patient hold runs out at home."""
+        if not self.seek or self.target(s):
+            return 0
+        seen = seen_mask(s)
+        turn = (Action.L if _within_half(seen, _LEFT_HALF)
+                else Action.R if _within_half(seen, _RIGHT_HALF) else 0)
         return turn if turn in fresh else 0
 
     def _astern(self, s: int, fresh: Sequence[int]) -> bool:

@@ -140,6 +140,10 @@ class Features:
     #: covers three sensors only where a segment crosses the row, at a corner's vertex,
     #: and the segment that goes on lies on that half.
     vertex: bool = False
+    #: With ``untried``: in a state off the target where only sensors of one half of the
+    #: row see the line, the pivot toward that half is the first untried move drawn: F
+    #: drawn there first drives off the line, and its hold runs out (rule 5, a home).
+    seek: bool = False
 
 
 FORWARD_MOVES = (Action.F, Action.L, Action.R)
@@ -188,4 +192,5 @@ def features_of(bits: int) -> Features:
         inward=_on(bits, "inward"),
         chase=_on(bits, "chase"),
         vertex=_on(bits, "vertex"),
+        seek=_on(bits, "seek"),
     )

@@ -92,6 +92,8 @@ FEATURES: tuple[FeatureBit, ...] = (
     FeatureBit(34, "vertex", "a pivot that loses the line from the target, where three sensors saw it, two of "
                              "them on the half it turns to, is a (+)example: the row was on a corner's vertex",
                ("strict",)),
+    FeatureBit(35, "seek", "off the target, with the line on one half of the row only, the turn toward that "
+                           "half is the first of the untried moves drawn: the line is that way", ("untried",)),
 )
 
 #: The memory pairs a variant's state carries, in word order (pair 1 first).

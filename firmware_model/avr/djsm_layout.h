@@ -193,7 +193,8 @@
 #define FEAT_INWARD                  (1ULL << 32)  /* a pivot that leaves the target with the line on the half it turns to only is a (+)example: the line turned that way and the pivot follows it */
 #define FEAT_CHASE                   (1ULL << 33)  /* a pivot that loses the line from the target, where only the half it turns to saw it, is a (+)example: the line ran out that way at a corner */
 #define FEAT_VERTEX                  (1ULL << 34)  /* a pivot that loses the line from the target, where three sensors saw it, two of them on the half it turns to, is a (+)example: the row was on a corner's vertex */
-#define FEAT_KNOWN_MASK              0x00000007FFFFFFFFULL
+#define FEAT_SEEK                    (1ULL << 35)  /* off the target, with the line on one half of the row only, the turn toward that half is the first of the untried moves drawn: the line is that way */
+#define FEAT_KNOWN_MASK              0x0000000FFFFFFFFFULL
 /* {switch, any of these}: one row per need of a switch ("a|b": either will do);
  * an image with a switch and none of the switches of one of its rows is refused. */
 #define FEATURE_NEEDS_TABLE \
@@ -214,9 +215,10 @@
     {FEAT_AWAY, 0x0000000000000100ULL}, \
     {FEAT_INWARD, 0x0000000000000020ULL}, \
     {FEAT_CHASE, 0x0000000000000020ULL}, \
-    {FEAT_VERTEX, 0x0000000000000020ULL} \
+    {FEAT_VERTEX, 0x0000000000000020ULL}, \
+    {FEAT_SEEK, 0x0000000000002000ULL} \
 
-#define FEATURE_NEEDS_COUNT          18
+#define FEATURE_NEEDS_COUNT          19
 
 /* --- DJSM runtime constants (firmware_model/learner.py, rng.py) --- */
 #define CROSSING_GAP_MS              100

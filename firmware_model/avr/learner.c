@@ -34,7 +34,7 @@ static struct {
 
 #define LINE_LOST   0xAA       /* every sensor "does not see": 10 10 10 10 */
 #define INNER_SENSORS 0x06     /* seen-mask bits of sensors 2 and 3 (bit k-1: sensor k) */
-#define LEFT_HALF   0x03       /* variants away, inward, chase: seen-mask bits of sensors 1 and 2 */
+#define LEFT_HALF   0x03       /* away, inward, chase, vertex, seek: seen-mask bits of sensors 1, 2 */
 #define RIGHT_HALF  0x0C       /* ... of sensors 3 and 4 */
 #define STATE_MASK  0x0FFF     /* a word's state: 8 sensor bits, then 2 memory pairs */
 #define SEEN_BITS   0x0F
@@ -412,23 +412,23 @@ static bool ahead(uint16_t s, const uint8_t *fresh, uint8_t k)
     return false;
 }
 
+/* `turn` when it is among the k untried moves, else 0. */
+static uint8_t if_untried(uint8_t turn, const uint8_t *fresh, uint8_t k)
+{
+    for (uint8_t i = 0; turn && i < k; i++)
+        if (fresh[i] == turn)
+            return turn;
+    return 0;
+}
+
 /* Variant toward: the turn toward a lone outer sensor is drawn first among the
  * untried moves of a state on the target (0: none). */
 static uint8_t toward(uint16_t s, const uint8_t *fresh, uint8_t k)
 {
     if (!on(FEAT_TOWARD) || !target(s))
         return 0;
-    uint8_t seen = seen_mask((uint8_t)s), turn;
-    if (seen == 0x1)
-        turn = ACT_L;
-    else if (seen == 0x8)
-        turn = ACT_R;
-    else
-        return 0;
-    for (uint8_t i = 0; i < k; i++)
-        if (fresh[i] == turn)
-            return turn;
-    return 0;
+    uint8_t seen = seen_mask((uint8_t)s);
+    return if_untried(seen == 0x1 ? ACT_L : seen == 0x8 ? ACT_R : 0, fresh, k);
 }
 
 /* Variant spent: whether every move of S has a (-)example there or is ruled out by a
@@ -454,6 +454,20 @@ static bool astern(uint16_t s, const uint8_t *fresh, uint8_t k)
     return false;
 }
 
+static bool within_half(uint8_t seen, uint8_t half);
+
+/* Variant seek: in a state off the target with the line on one half of the row only,
+ * the pivot toward that half is drawn first among the untried moves (0: none).  F
+ * there drives off the line, and its patient hold runs out at home. */
+static uint8_t seek(uint16_t s, const uint8_t *fresh, uint8_t k)
+{
+    if (!on(FEAT_SEEK) || target(s))
+        return 0;
+    uint8_t seen = seen_mask((uint8_t)s);
+    uint8_t turn = within_half(seen, LEFT_HALF) ? ACT_L : within_half(seen, RIGHT_HALF) ? ACT_R : 0;
+    return if_untried(turn, fresh, k);
+}
+
 static uint8_t draw(uint16_t s)
 {
     uint8_t n;
@@ -465,6 +479,8 @@ static uint8_t draw(uint16_t s)
             if (!(tried & action_bit(mv[i])))
                 pick[k++] = mv[i];
         uint8_t turn = toward(s, pick, k);
+        if (!turn)
+            turn = seek(s, pick, k);
         if (turn)
             return turn;
         if (ahead(s, pick, k))

@@ -246,3 +246,8 @@ register("memory_v11", ("forward", "closed", "strict", "ban", "goal", "analogy",
                         "spent", "toward", "away", "inward", "chase", "vertex"),
          "memory_v10 with a pivot that loses the line from a corner's vertex (three sensors seeing, "
          "two on the half it turns to) judged good: the segment that goes on lies that way")
+register("memory_v12", ("forward", "closed", "strict", "ban", "goal", "analogy", "cases", "untried", "exact",
+                        "retreat", "sighted", "patient", "steady", "brief", "ahead", "revise", "astern", "settle",
+                        "spent", "toward", "away", "inward", "chase", "vertex", "seek"),
+         "memory_v11 with the turn toward the line tried first off the target where the line is on "
+         "one half of the row: F there drives off the line, and its hold runs out at home")

@@ -160,6 +160,8 @@ OTHERS = [
     ("jsm_v1+strict+chase", ConflictPolicy.SPECIFIC, "P1 OR P2 OR P3 OR P4"),
     # ... and one that loses the line from a corner's vertex, three sensors seeing.
     ("jsm_v1+strict+vertex", ConflictPolicy.SPECIFIC, "P2"),
+    # The turn toward the line first off the target, where it is on one half of the row.
+    ("jsm_v1+untried+seek", ConflictPolicy.SPECIFIC, "P2"),
 ]
 
 

@@ -758,3 +758,23 @@ def test_vertex_calls_a_pivot_that_loses_the_line_from_a_corners_vertex_good() -
         assert verdicts(vertex, before, move) == [(Sign.NEG, 3)], (before, move)
     # A pivot from the vertex that keeps the line in sight is judged as before (rule 3 here).
     assert _verdicts_of_a_rules_move(vertex, "P2", (0, 1, 1, 1), (0, 0, 1, 1), Action.L) == [(Sign.NEG, 3)]
+
+
+def test_seek_turns_toward_a_line_on_one_half_first_off_the_target_only() -> None:
+    # Under P2 (sensor 2 sees) a state with the line under sensors of one half only and
+    # not sensor 2 is off the target; seek draws the pivot toward that half first.
+    variant = on('forward', 'untried', 'seek')
+    for sees, turn in (((True, False, False, False), Action.L), ((False, False, True, False), Action.R),
+                       ((False, False, False, True), Action.R), ((False, False, True, True), Action.R)):
+        s = sensor_vector(sees)
+        assert {make(variant, seed=seed, target="P2")[0].draw(s) for seed in range(1, 40)} == {turn}, sees
+        learner, _ = make(on('forward', 'untried'), seed=7, target="P2")
+        assert {learner.draw(s) for _ in range(40)} == {Action.F, Action.L, Action.R}, "untried's draw without seek"
+        # Once the turn has a verdict there, the other untried moves are drawn as before.
+        learner, _ = make(variant, seed=2, target="P2")
+        learner.kb.examples(Sign.NEG).append(make_word(s, turn))
+        assert {learner.draw(s) for _ in range(40)} == {Action.F, Action.L, Action.R} - {turn}
+    # The line on both halves, or the state on the target: untried's draw, as before.
+    for sees, target in (((True, False, False, True), "P2"), ((False, False, True, True), "P3")):
+        learner, _ = make(variant, seed=7, target=target)
+        assert {learner.draw(sensor_vector(sees)) for _ in range(40)} == {Action.F, Action.L, Action.R}, sees
