@@ -398,6 +398,25 @@ static uint8_t nearest(uint16_t s)
     return action;
 }
 
+/* The half of the row a pivot turns to (inward, chase; 0 for F and B); the one it
+ * turns away from (away) is the other half. */
+static uint8_t turned_to(uint8_t action)
+{
+    return action == ACT_L ? LEFT_HALF : action == ACT_R ? RIGHT_HALF : 0;
+}
+
+static uint8_t turned_from(uint8_t action)
+{
+    return action == ACT_L ? RIGHT_HALF : action == ACT_R ? LEFT_HALF : 0;
+}
+
+/* Whether the seen mask has the line in that half of the row only; false for no half
+ * and for a line out of sight. */
+static bool within_half(uint8_t seen, uint8_t half)
+{
+    return half && seen && !(seen & (uint8_t)~half);
+}
+
 /* Variant ahead: F is drawn first among the untried moves of a state on the target
  * (eager does so only once every move has been tried there). */
 static bool ahead(uint16_t s, const uint8_t *fresh, uint8_t k)
@@ -453,8 +472,6 @@ static bool astern(uint16_t s, const uint8_t *fresh, uint8_t k)
             return true;
     return false;
 }
-
-static bool within_half(uint8_t seen, uint8_t half);
 
 /* Variant seek: in a state off the target with the line on one half of the row only,
  * the pivot toward that half is drawn first among the untried moves (0: none).  F
@@ -530,25 +547,6 @@ void on_retract(uint8_t sign, uint16_t word)
 void on_revise(uint8_t sign, uint16_t word)
 {
     emit_event(learner.t_ms, EV_REVISED, sign, 0, word);
-}
-
-/* The half of the row a pivot turns to (inward, chase; 0 for F and B); the one it
- * turns away from (away) is the other half. */
-static uint8_t turned_to(uint8_t action)
-{
-    return action == ACT_L ? LEFT_HALF : action == ACT_R ? RIGHT_HALF : 0;
-}
-
-static uint8_t turned_from(uint8_t action)
-{
-    return action == ACT_L ? RIGHT_HALF : action == ACT_R ? LEFT_HALF : 0;
-}
-
-/* Whether the seen mask has the line in that half of the row only; false for no half
- * and for a line out of sight. */
-static bool within_half(uint8_t seen, uint8_t half)
-{
-    return half && seen && !(seen & (uint8_t)~half);
 }
 
 /* Variants inward, chase and vertex: whether a pivot that left the target (s0 to
