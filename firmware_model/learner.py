@@ -158,6 +158,7 @@ class Learner:
         self.chase = features.chase
         self.vertex = features.vertex
         self.seek = features.seek
+        self.blind = features.blind
         #: Variant settle: a judgement waiting for the tick after a change of S,
         #: (S held, its move, the S it changed to); None when none waits.
         self.passing: tuple[int, int, int] | None = None
@@ -474,7 +475,8 @@ class Learner:
     def decide(self, s: int) -> int:
         """The action of the embedded (+)hypotheses under the conflict policy, or 0
         (variant ``exact``: first the one action of the (+)examples of exactly S that no
-        (-)example of S contradicts)."""
+        (-)example of S contradicts; variant ``blind``: in the lost state only the
+        hypotheses of the lost state)."""
         if self.exact:
             bits = self._exact_bits(Sign.POS, s) & ~self._exact_bits(Sign.NEG, s)
             if bits and bits & (bits - 1) == 0:
@@ -483,10 +485,13 @@ class Learner:
         votes = [0, 0, 0, 0, 0]
         embedded = []
         policy = self.conflict
+        blind = self.blind and s & S_MASK == LINE_LOST
         for h in self.kb.hypotheses(Sign.POS):
             hs = (h >> C_BITS) & STATE_MASK
             if hs & s != hs:
                 continue
+            if blind and hs & S_MASK != LINE_LOST:
+                continue  # a rule of states with the line in sight says nothing here
             if policy == ConflictPolicy.FIRST:
                 return word_action(h)
             if policy == ConflictPolicy.SPECIFIC:

@@ -144,6 +144,10 @@ class Features:
     #: row see the line, the pivot toward that half is the first untried move drawn: F
     #: drawn there first drives off the line, and its hold runs out (rule 5, a home).
     seek: bool = False
+    #: No sensor sees the line: only a (+)hypothesis of the lost state decides (its four
+    #: sensors dark), not one general enough to be embedded there that was learned where
+    #: the line was in sight ("sensors 2, 3 and 4 dark: F" from "sensor 1 sees: F").
+    blind: bool = False
 
 
 FORWARD_MOVES = (Action.F, Action.L, Action.R)
@@ -193,4 +197,5 @@ def features_of(bits: int) -> Features:
         chase=_on(bits, "chase"),
         vertex=_on(bits, "vertex"),
         seek=_on(bits, "seek"),
+        blind=_on(bits, "blind"),
     )

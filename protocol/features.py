@@ -94,6 +94,8 @@ FEATURES: tuple[FeatureBit, ...] = (
                ("strict",)),
     FeatureBit(35, "seek", "off the target, with the line on one half of the row only, the turn toward that "
                            "half is the first of the untried moves drawn: the line is that way", ("untried",)),
+    FeatureBit(36, "blind", "no sensor sees the line: only a (+)hypothesis of that state decides, not a rule "
+                            "learned where the line was in sight that is general enough to be embedded there"),
 )
 
 #: The memory pairs a variant's state carries, in word order (pair 1 first).

@@ -194,7 +194,8 @@
 #define FEAT_CHASE                   (1ULL << 33)  /* a pivot that loses the line from the target, where only the half it turns to saw it, is a (+)example: the line ran out that way at a corner */
 #define FEAT_VERTEX                  (1ULL << 34)  /* a pivot that loses the line from the target, where three sensors saw it, two of them on the half it turns to, is a (+)example: the row was on a corner's vertex */
 #define FEAT_SEEK                    (1ULL << 35)  /* off the target, with the line on one half of the row only, the turn toward that half is the first of the untried moves drawn: the line is that way */
-#define FEAT_KNOWN_MASK              0x0000000FFFFFFFFFULL
+#define FEAT_BLIND                   (1ULL << 36)  /* no sensor sees the line: only a (+)hypothesis of that state decides, not a rule learned where the line was in sight that is general enough to be embedded there */
+#define FEAT_KNOWN_MASK              0x0000001FFFFFFFFFULL
 /* {switch, any of these}: one row per need of a switch ("a|b": either will do);
  * an image with a switch and none of the switches of one of its rows is refused. */
 #define FEATURE_NEEDS_TABLE \

@@ -253,6 +253,16 @@ static decision_t drive(uint8_t action, uint8_t source)
 
 static uint8_t exact_bits(uint8_t sign, uint16_t s);
 
+/* Whether (+)hypothesis state `hs` decides in S: embedded there, and with variant
+ * blind, in the lost state, a hypothesis of the lost state (a rule of states with the
+ * line in sight says nothing of where it went). */
+static inline bool decides(uint16_t hs, uint16_t s)
+{
+    if ((hs & s) != hs)
+        return false;
+    return !on(FEAT_BLIND) || (uint8_t)s != LINE_LOST || (uint8_t)hs == LINE_LOST;
+}
+
 static uint8_t decide(uint16_t s)
 {
     if (on(FEAT_EXACT)) {
@@ -269,13 +279,12 @@ static uint8_t decide(uint16_t s)
     uint8_t embedded_n = 0;
     for (uint16_t i = 0; i < hyps->count; i++) {
         uint16_t h = hyps->w[i];
-        uint16_t hs = WORD_STATE(h);
-        if ((hs & s) != hs)
+        if (!decides(WORD_STATE(h), s))
             continue;
         if (policy == CONFLICT_FIRST)
             return word_action(h);
         if (policy == CONFLICT_SPECIFIC) {
-            uint8_t rank = popcount16(hs);
+            uint8_t rank = popcount16(WORD_STATE(h));
             if (rank > best_rank) {
                 best_rank = rank;
                 best_word = h;
@@ -297,8 +306,7 @@ static uint8_t decide(uint16_t s)
                 top = votes[a];
         for (uint16_t i = 0; i < hyps->count; i++) {
             uint16_t h = hyps->w[i];
-            uint16_t hs = WORD_STATE(h);
-            if ((hs & s) == hs && votes[word_action(h)] == top)
+            if (decides(WORD_STATE(h), s) && votes[word_action(h)] == top)
                 return word_action(h);
         }
     }
@@ -306,8 +314,7 @@ static uint8_t decide(uint16_t s)
         uint8_t pick = rng_below(embedded_n);
         for (uint16_t i = 0; i < hyps->count; i++) {
             uint16_t h = hyps->w[i];
-            uint16_t hs = WORD_STATE(h);
-            if ((hs & s) == hs && pick-- == 0)
+            if (decides(WORD_STATE(h), s) && pick-- == 0)
                 return word_action(h);
         }
     }

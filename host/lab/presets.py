@@ -251,3 +251,8 @@ register("memory_v12", ("forward", "closed", "strict", "ban", "goal", "analogy",
                         "spent", "toward", "away", "inward", "chase", "vertex", "seek"),
          "memory_v11 with the turn toward the line tried first off the target where the line is on "
          "one half of the row: F there drives off the line, and its hold runs out at home")
+register("memory_v13", ("forward", "closed", "strict", "ban", "goal", "analogy", "cases", "untried", "exact",
+                        "retreat", "sighted", "patient", "steady", "brief", "ahead", "revise", "astern", "settle",
+                        "spent", "toward", "away", "inward", "chase", "vertex", "seek", "blind"),
+         "memory_v12 with only the lost state's own rules deciding there: a rule learned with the line "
+         "in sight drives F off the line from a corner, and its hold runs out at home")

@@ -162,6 +162,10 @@ OTHERS = [
     ("jsm_v1+strict+vertex", ConflictPolicy.SPECIFIC, "P2"),
     # The turn toward the line first off the target, where it is on one half of the row.
     ("jsm_v1+untried+seek", ConflictPolicy.SPECIFIC, "P2"),
+    # In the lost state only its own rules, under both conflict policies that pass over
+    # the embedded hypotheses again: a C build that ignored the switch fails each case.
+    ("jsm_v1+retreat+sighted+blind", ConflictPolicy.VOTE, "P1 OR P2"),
+    ("jsm_v1+sighted+blind", ConflictPolicy.RANDOM, "P1 OR P2 OR P3 OR P4"),
 ]
 
 

@@ -7,7 +7,7 @@ from firmware_model.learner import CROSSING_GAP_MS, FLEETING_MS, Learner
 from firmware_model.variants import features_of
 from protocol import Action, ConflictPolicy, Event, EventKind, FirmwareConfig, FEATURES, Home, Message, Mode, Sign, Source, feature_bits
 from protocol.features import BY_NAME
-from protocol.words import action_bit, make_word, sensor_vector
+from protocol.words import action_bit, make_word, memory_pair, sensor_vector
 
 DARK, LIGHT = 900, 100
 
@@ -778,3 +778,24 @@ def test_seek_turns_toward_a_line_on_one_half_first_off_the_target_only() -> Non
     for sees, target in (((True, False, False, True), "P2"), ((False, False, True, True), "P3")):
         learner, _ = make(variant, seed=7, target=target)
         assert {learner.draw(sensor_vector(sees)) for _ in range(40)} == {Action.F, Action.L, Action.R}, sees
+
+
+def test_blind_lets_only_the_lost_states_rules_decide_there() -> None:
+    lost = sensor_vector((False,) * 4)
+    sighted, unsighted = memory_pair(1, True), memory_pair(1, False)
+    # "lost before the line was seen: F" (the way from home) and "sensor 1 sees: F" make
+    # the hypothesis "sensors 2, 3 and 4 dark: F", embedded in the lost state.
+    words = (make_word(lost | unsighted, Action.F), make_word(sensor_vector((True, False, False, False)) | sighted,
+                                                              Action.F))
+    for blind, answer in ((False, Action.F), (True, 0)):
+        learner, _ = make(on('sighted', *(('blind',) if blind else ())))
+        for w in words:
+            learner.kb.add_example(Sign.POS, w)
+        assert learner.decide(lost | sighted) == answer, blind
+        # Where a sensor sees the line, the general rule decides with the switch too.
+        assert learner.decide(sensor_vector((True, False, False, False)) | unsighted) == Action.F
+    # A rule of the lost state itself ("lost, seen or not: B") decides with the switch.
+    learner, _ = make(on('sighted', 'blind'))
+    for w in words + (make_word(lost | sighted, Action.B), make_word(lost | unsighted, Action.B)):
+        learner.kb.add_example(Sign.POS, w)
+    assert learner.decide(lost | sighted) == Action.B

@@ -235,7 +235,7 @@ def test_wrong_image_size_is_bad_image(size):
 OUT_OF_RANGE = [
     # (name, offset, struct format, value, text the message must name)
     ("boot_mode 4", 7, "<B", 4, "boot_mode"),
-    ("features bit 36", 8, "<Q", 1 << 36, "features"),
+    ("features bit 37", 8, "<Q", 1 << 37, "features"),
     ("features bit 63", 8, "<Q", 1 << 63, "features"),
     ("away without patient", 8, "<Q", 1 << 31, "patient"),
     ("inward without strict", 8, "<Q", 1 << 32, "strict"),
@@ -304,7 +304,7 @@ def test_patch_back_to_valid_is_accepted():
 
 BAD_CONFIGS = [
     ("boot_mode", dict(boot_mode=4)),
-    ("features", dict(features=1 << 36)),
+    ("features", dict(features=1 << 37)),
     ("features", dict(features=1 << 64)),
     ("needs", dict(features=1 << 7)),
     ("conflict", dict(conflict=-1)),
