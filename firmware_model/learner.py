@@ -39,6 +39,7 @@ from protocol.words import (C_BITS, C_MASK, S_MASK, STATE_MASK, action_bit, make
                             sensor_vector, word_action)
 
 from .knowledge import KnowledgeBase
+from .memory_map import PASSED_STATES
 from .rng import XorShift32
 from .sensing import LineSensors
 from .variants import features_of
@@ -159,9 +160,13 @@ class Learner:
         self.vertex = features.vertex
         self.seek = features.seek
         self.blind = features.blind
+        self.passed = features.passed
+        #: Variant passed: the states the hold passed on its way to the target, with the
+        #: line on the half its pivot turns to only (at most PASSED_STATES).
+        self.on_way: list[int] = []
         #: Variant settle: a judgement waiting for the tick after a change of S,
-        #: (S held, its move, the S it changed to); None when none waits.
-        self.passing: tuple[int, int, int] | None = None
+        #: (S held, its move, the S it changed to, the states it passed); None when none waits.
+        self.passing: tuple[int, int, int, tuple[int, ...]] | None = None
         #: Where each memory pair sits in the state (0: the variant has no such pair).
         self.side_pair = features.memory.index("side") + 1 if "side" in features.memory else 0
         self.sighted_pair = features.memory.index("sighted") + 1 if "sighted" in features.memory else 0
@@ -264,6 +269,7 @@ class Learner:
         self.unknown_states += 1
         action = self.draw(s)
         self.hold_s, self.hold_action, self.hold_t0 = s, action, t_ms
+        self.on_way = []
         self.hold_source = Source.RANDOM
         return self._drive(t_ms, action, Source.RANDOM)
 
@@ -289,6 +295,7 @@ class Learner:
         judged = learning and (random_hold or self.closed)
         if s != self.hold_s and self._on_the_way(s, random_hold):
             if t_ms - self.hold_t0 < self._brief():
+                self._pass(s)
                 return self._drive(t_ms, self.hold_action, self.hold_source)
             # The timeout ran out on the way to the target: rule 5 (work mode: draw again).
             if judged:
@@ -298,9 +305,9 @@ class Learner:
             self._clear_hold()  # a passage, not an outcome: the move had no time to act
         elif s != self.hold_s:
             if judged and self.settle:
-                self.passing = (self.hold_s, self.hold_action, s)  # judged next tick
+                self.passing = (self.hold_s, self.hold_action, s, tuple(self.on_way))  # judged next tick
             elif judged:
-                self._classify(self.hold_s, self.hold_action, s, t_ms)
+                self._classify(self.hold_s, self.hold_action, s, t_ms, tuple(self.on_way))
             self._clear_hold()
         elif t_ms - self.hold_t0 >= self.timeout_ms and (random_hold or self.closed):
             if judged and self.keep_goal and self.target(s):
@@ -323,15 +330,22 @@ class Learner:
         (``passing``) is judged now, by the state S settled in: the one it changed to if S
         is still that, else this tick's S, and then the move begun in the one-tick state
         is not judged."""
-        held_s, action, changed_to = passing
+        held_s, action, changed_to, way = passing
         if not learning:
             return
         if s == changed_to:
-            self._classify(held_s, action, changed_to, t_ms)
+            self._classify(held_s, action, changed_to, t_ms, way)
             return
-        self._classify(held_s, action, s, t_ms)
+        self._classify(held_s, action, s, t_ms, way)
         if self.hold_s == changed_to:
             self._clear_hold()  # a passage: its move had one tick to act
+
+    def _pass(self, s: int) -> None:
+        """Variant ``passed``: note S, passed by the hold on its way, if the line is on the
+        half its pivot turns to only there."""
+        if (self.passed and s not in self.on_way and len(self.on_way) < PASSED_STATES
+                and _within_half(seen_mask(s), _TURNED_TO.get(self.hold_action, 0))):
+            self.on_way.append(s)
 
     def _goal(self, s: int, t_ms: int) -> Drive:
         """Variant ``goal``: the goal held for the whole timeout: the action is good here."""
@@ -342,6 +356,7 @@ class Learner:
     def _closed(self, s: int, action: int, t_ms: int) -> None:
         """Variant ``closed``: the outcome of a rule's action is judged too: hold it like a draw."""
         self.hold_s, self.hold_action, self.hold_t0 = s, action, t_ms
+        self.on_way = []
         self.hold_source = Source.HYPOTHESIS
 
     def _remember(self, s: int) -> None:
@@ -657,9 +672,13 @@ class Learner:
     def target(self, s: int) -> bool:
         return bool((self.truth_table >> seen_mask(s)) & 1)
 
-    def _classify(self, s0: int, action: int, s1: int, t_ms: int) -> None:
-        """Rules 1-4: S changed from s0 to s1 while ``action`` was held."""
+    def _classify(self, s0: int, action: int, s1: int, t_ms: int, way: Sequence[int] = ()) -> None:
+        """Rules 1-4: S changed from s0 to s1 while ``action`` was held, passing the
+        states ``way`` on its way (variant ``passed``): they share rule 2's verdict."""
         t0, t1 = self.target(s0), self.target(s1)
+        if not t0 and t1:
+            for passed in way:
+                self._store(Sign.POS, make_word(passed, action), 2, t_ms)
         if not t0:
             rule, sign = (2, Sign.POS) if t1 else (1, Sign.NEG)
         elif t1:

@@ -41,6 +41,13 @@ WORD_BYTES = 2
 #: home), and whether that answer was an embedded rule's or the nearest's.  The memory pairs
 #: are computed into the state on each tick, not stored: the word is two bytes anyway.
 LEARNER_STATE = 16
+#: Variant passed: the states a pivot held on its way to the target passed, a word
+#: each, and their count; and their copy while the hold's verdict waits a tick
+#: (settle).  Only states with the line on one half of the row count, and a half has
+#: three: sensor 1, 2 or both (3, 4 or both); the memory pairs do not change within a
+#: half (the line is in sight, on one side).
+PASSED_STATES = 3
+PASSED_STATE = 2 * (PASSED_STATES * WORD_BYTES + 1)
 #: Sensor hysteresis state: one "sees" flag per sensor.
 SENSOR_STATE = 4
 #: xorshift32 state.
@@ -93,6 +100,7 @@ def ram_regions(capacity: Sequence[int]) -> list[Region]:
     tables = [(f"table_{name}", cap * WORD_BYTES) for name, cap in zip(TABLE_NAMES, capacity)]
     state = [
         ("learner_state", LEARNER_STATE),
+        ("passed_state", PASSED_STATE),
         ("sensor_state", SENSOR_STATE),
         ("rng_state", RNG_STATE),
         ("timer_state", TIMER_STATE),

@@ -148,6 +148,12 @@ class Features:
     #: sensors dark), not one general enough to be embedded there that was learned where
     #: the line was in sight ("sensors 2, 3 and 4 dark: F" from "sensor 1 sees: F").
     blind: bool = False
+    #: With ``patient``: a pivot held on its way from one off-target state to another
+    #: that reaches the target is rule 2's (+)example in the states it passed too, those
+    #: where the line was on the half it turns to only ("sensor 4 alone" under R held
+    #: from "sensors 3 and 4"): the same move from there got there.  Such a state passed
+    #: under a hold is otherwise never answered, and is drawn when met a lap later.
+    passed: bool = False
 
 
 FORWARD_MOVES = (Action.F, Action.L, Action.R)
@@ -198,4 +204,5 @@ def features_of(bits: int) -> Features:
         vertex=_on(bits, "vertex"),
         seek=_on(bits, "seek"),
         blind=_on(bits, "blind"),
+        passed=_on(bits, "passed"),
     )

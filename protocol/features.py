@@ -96,6 +96,8 @@ FEATURES: tuple[FeatureBit, ...] = (
                            "half is the first of the untried moves drawn: the line is that way", ("untried",)),
     FeatureBit(36, "blind", "no sensor sees the line: only a (+)hypothesis of that state decides, not a rule "
                             "learned where the line was in sight that is general enough to be embedded there"),
+    FeatureBit(37, "passed", "a pivot held on its way to the target that gets there is good too in the states "
+                             "it passed where the line was on the half it turns to only", ("patient",)),
 )
 
 #: The memory pairs a variant's state carries, in word order (pair 1 first).

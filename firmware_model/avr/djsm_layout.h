@@ -23,8 +23,9 @@
 #define MM_KB_B_OFFSET               640
 #define MM_KB_HEADER                 16
 #define MM_KB_TRAILER                4
+#define MM_PASSED_STATES             3
 #define MM_TABLE_POOL_WORDS          182  /* the most words a config may give its 4 tables */
-#define MM_RAM_USED_NO_TABLES        1364  /* the model's ram_used() of empty tables: its budget check */
+#define MM_RAM_USED_NO_TABLES        1378  /* the model's ram_used() of empty tables: its budget check */
 #define KB_MAGIC_U32                 0x424B4A44UL  /* 'DJKB' */
 
 /* --- wire protocol (protocol/limits.py, protocol/enums.py) --- */
@@ -195,7 +196,8 @@
 #define FEAT_VERTEX                  (1ULL << 34)  /* a pivot that loses the line from the target, where three sensors saw it, two of them on the half it turns to, is a (+)example: the row was on a corner's vertex */
 #define FEAT_SEEK                    (1ULL << 35)  /* off the target, with the line on one half of the row only, the turn toward that half is the first of the untried moves drawn: the line is that way */
 #define FEAT_BLIND                   (1ULL << 36)  /* no sensor sees the line: only a (+)hypothesis of that state decides, not a rule learned where the line was in sight that is general enough to be embedded there */
-#define FEAT_KNOWN_MASK              0x0000001FFFFFFFFFULL
+#define FEAT_PASSED                  (1ULL << 37)  /* a pivot held on its way to the target that gets there is good too in the states it passed where the line was on the half it turns to only */
+#define FEAT_KNOWN_MASK              0x0000003FFFFFFFFFULL
 /* {switch, any of these}: one row per need of a switch ("a|b": either will do);
  * an image with a switch and none of the switches of one of its rows is refused. */
 #define FEATURE_NEEDS_TABLE \
@@ -217,9 +219,10 @@
     {FEAT_INWARD, 0x0000000000000020ULL}, \
     {FEAT_CHASE, 0x0000000000000020ULL}, \
     {FEAT_VERTEX, 0x0000000000000020ULL}, \
-    {FEAT_SEEK, 0x0000000000002000ULL} \
+    {FEAT_SEEK, 0x0000000000002000ULL}, \
+    {FEAT_PASSED, 0x0000000000000100ULL} \
 
-#define FEATURE_NEEDS_COUNT          19
+#define FEATURE_NEEDS_COUNT          20
 
 /* --- DJSM runtime constants (firmware_model/learner.py, rng.py) --- */
 #define CROSSING_GAP_MS              100

@@ -59,7 +59,7 @@ def header() -> str:
     for name in ("RAM_TOTAL", "EEPROM_TOTAL", "UART_RX_RING", "UART_TX_RING", "FRAME_RX_BUFFER",
                  "FRAME_TX_SCRATCH", "CONFIG_COPY", "WORD_BYTES", "STACK_RESERVE", "SLOT_SIZE",
                  "SLOT_A_OFFSET", "SLOT_B_OFFSET", "SLOT_HEADER", "SLOT_IMAGE_MAX", "KB_SLOT_SIZE",
-                 "KB_A_OFFSET", "KB_B_OFFSET", "KB_HEADER", "KB_TRAILER"):
+                 "KB_A_OFFSET", "KB_B_OFFSET", "KB_HEADER", "KB_TRAILER", "PASSED_STATES"):
         lines.append(_define(f"MM_{name}", getattr(mm, name)))
     pool = (mm.KB_SLOT_SIZE - mm.KB_HEADER - mm.KB_TRAILER) // mm.WORD_BYTES
     lines.append(_define("MM_TABLE_POOL_WORDS", pool, "the most words a config may give its 4 tables"))

@@ -30,6 +30,10 @@ static struct {
     int16_t passing_s;         /* variant settle: the state whose move waits a tick to be judged; -1: none */
     uint8_t passing_action;
     uint16_t passing_to;       /* the state it changed to */
+    uint8_t way_n;             /* variant passed: the states the hold passed on its way, */
+    uint16_t way[MM_PASSED_STATES];  /* with the line on the half its pivot turns to only */
+    uint8_t passing_way_n;     /* ... and those of the move whose verdict waits (settle) */
+    uint16_t passing_way[MM_PASSED_STATES];
 } st;
 
 #define LINE_LOST   0xAA       /* every sensor "does not see": 10 10 10 10 */
@@ -573,11 +577,16 @@ static bool following_the_turn(uint8_t action, uint16_t s0, uint16_t s1)
     return on(FEAT_INWARD) && within_half(seen_mask((uint8_t)s1), turned_to(action));
 }
 
-/* Rules 1-4: S changed from s0 to s1 while `action` was held. */
-static void classify(uint16_t s0, uint8_t action, uint16_t s1, uint32_t t_ms)
+/* Rules 1-4: S changed from s0 to s1 while `action` was held, passing the n states
+ * `way` on its way (variant passed): they share rule 2's verdict. */
+static void classify(uint16_t s0, uint8_t action, uint16_t s1, uint32_t t_ms, const uint16_t *way, uint8_t n)
 {
     bool t0 = target(s0), t1 = target(s1);
     uint8_t rule, sign;
+    if (!t0 && t1) {
+        for (uint8_t i = 0; i < n; i++)
+            store(SIGN_POS, make_word(way[i], action), 2, t_ms, true);
+    }
     if (!t0) {
         rule = t1 ? 2 : 1;
         sign = t1 ? SIGN_POS : SIGN_NEG;
@@ -732,10 +741,10 @@ static void settle(uint16_t s, uint32_t t_ms, bool learning)
     if (!learning)
         return;
     if (s == changed_to) {
-        classify(held_s, action, changed_to, t_ms);
+        classify(held_s, action, changed_to, t_ms, st.passing_way, st.passing_way_n);
         return;
     }
-    classify(held_s, action, s, t_ms);
+    classify(held_s, action, s, t_ms, st.passing_way, st.passing_way_n);
     if (st.hold_s == (int16_t)changed_to)
         clear_hold();
 }
@@ -746,6 +755,20 @@ static void hold(uint16_t s, uint8_t action, uint32_t t_ms, uint8_t source)
     st.hold_action = action;
     st.hold_t0 = t_ms;
     st.hold_source = source;
+    st.way_n = 0;
+}
+
+/* Variant passed: note S, passed by the hold on its way, if the line is on the half
+ * its pivot turns to only there. */
+static void pass(uint16_t s)
+{
+    if (!on(FEAT_PASSED) || st.way_n >= MM_PASSED_STATES
+        || !within_half(seen_mask((uint8_t)s), turned_to(st.hold_action)))
+        return;
+    for (uint8_t i = 0; i < st.way_n; i++)
+        if (st.way[i] == s)
+            return;
+    st.way[st.way_n++] = s;
 }
 
 /* What the memory pairs and the reflex keep from earlier ticks (sensors only). */
@@ -791,8 +814,10 @@ decision_t learner_on_sensors(uint32_t t_ms, const uint16_t adc[4])
         bool random_hold = st.hold_source == SRC_RANDOM;
         bool judged = learning && (random_hold || on(FEAT_CLOSED));
         if ((int16_t)s != st.hold_s && on_the_way(s, random_hold)) {
-            if (age_below(t_ms, st.hold_t0, brief()))
+            if (age_below(t_ms, st.hold_t0, brief())) {
+                pass(s);
                 return drive(st.hold_action, st.hold_source);
+            }
             if (judged)
                 return rule5(t_ms);  /* the timeout ran out on the way to the target */
             clear_hold();
@@ -803,8 +828,11 @@ decision_t learner_on_sensors(uint32_t t_ms, const uint16_t adc[4])
                 st.passing_s = st.hold_s;  /* judged next tick, by the state S settles in */
                 st.passing_action = st.hold_action;
                 st.passing_to = s;
+                st.passing_way_n = st.way_n;
+                for (uint8_t i = 0; i < st.way_n; i++)
+                    st.passing_way[i] = st.way[i];
             } else if (judged) {
-                classify((uint16_t)st.hold_s, st.hold_action, s, t_ms);
+                classify((uint16_t)st.hold_s, st.hold_action, s, t_ms, st.way, st.way_n);
             }
             clear_hold();
         } else if (!age_below(t_ms, st.hold_t0, timeout) && (random_hold || on(FEAT_CLOSED))) {

@@ -256,3 +256,8 @@ register("memory_v13", ("forward", "closed", "strict", "ban", "goal", "analogy",
                         "spent", "toward", "away", "inward", "chase", "vertex", "seek", "blind"),
          "memory_v12 with only the lost state's own rules deciding there: a rule learned with the line "
          "in sight drives F off the line from a corner, and its hold runs out at home")
+register("memory_v14", ("forward", "closed", "strict", "ban", "goal", "analogy", "cases", "untried", "exact",
+                        "retreat", "sighted", "patient", "steady", "brief", "ahead", "revise", "astern", "settle",
+                        "spent", "toward", "away", "inward", "chase", "vertex", "seek", "blind", "passed"),
+         "memory_v13 with a pivot that reaches the target good in the states it passed on its way: "
+         "one passed under a hold is otherwise met a lap later, unknown")

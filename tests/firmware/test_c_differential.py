@@ -166,6 +166,9 @@ OTHERS = [
     # the embedded hypotheses again: a C build that ignored the switch fails each case.
     ("jsm_v1+retreat+sighted+blind", ConflictPolicy.VOTE, "P1 OR P2"),
     ("jsm_v1+sighted+blind", ConflictPolicy.RANDOM, "P1 OR P2 OR P3 OR P4"),
+    # A pivot good in the states it passed on its way: the case's knowledge base changes
+    # with it in its 600 ticks.
+    ("memory_v13+passed", ConflictPolicy.SPECIFIC, "P3"),
 ]
 
 

@@ -799,3 +799,36 @@ def test_blind_lets_only_the_lost_states_rules_decide_there() -> None:
     for w in words + (make_word(lost | sighted, Action.B), make_word(lost | unsighted, Action.B)):
         learner.kb.add_example(Sign.POS, w)
     assert learner.decide(lost | sighted) == Action.B
+
+
+def _good_after_a_patient_pivot(variant: int, path: tuple[tuple[int, int, int, int], ...]) -> set[int]:
+    """The (+)examples stored (rule 2) after a draw held along ``path`` under P2, the
+    first state drawn in (seek: the pivot toward the line's half) and the last on the target."""
+    learner, out = make(variant, target="P2")
+    for i, sees in enumerate(path + (path[-1],)):  # one tick more: settle judges a tick late
+        learner.on_sensors(10 * i, adc(*sees))
+    assert {e.rule for e in _examples(out)} == {2}
+    return {e.word for e in _examples(out) if e.sign == Sign.POS}
+
+
+def test_passed_makes_a_pivot_good_in_the_states_it_passed_on_its_half() -> None:
+    r = lambda *sees: make_word(sensor_vector(sees), Action.R)  # noqa: E731
+    l = lambda *sees: make_word(sensor_vector(sees), Action.L)  # noqa: E731
+    # R drawn in "sensors 3 and 4", held through "sensor 4 alone", the lost state and
+    # "sensor 3 alone" (all off the target) to "sensors 2 and 3": the states with the line
+    # on the right half only share the verdict; the lost state says nothing of a half.
+    right = ((0, 0, 1, 1), (0, 0, 0, 1), (0, 0, 0, 0), (0, 0, 1, 0), (0, 1, 1, 0))
+    for settle in ((), ('settle',)):
+        base = ('forward', 'patient', 'untried', 'seek', *settle)
+        assert _good_after_a_patient_pivot(on(*base), right) == {r(0, 0, 1, 1)}, settle
+        assert _good_after_a_patient_pivot(on(*base, 'passed'), right) == {
+            r(0, 0, 1, 1), r(0, 0, 0, 1), r(0, 0, 1, 0)}, settle
+    # L drawn in "sensor 1 alone" that passes "sensor 4 alone" (the half it turns from)
+    # and "sensor 1 alone" again: nothing shares its verdict.
+    left = ((1, 0, 0, 0), (0, 0, 0, 1), (1, 0, 0, 0), (1, 1, 0, 0))
+    assert _good_after_a_patient_pivot(on('forward', 'patient', 'untried', 'seek', 'passed'), left) == {l(1, 0, 0, 0)}
+    # A hold that times out on its way shares nothing: rule 5 judges the state it began in.
+    learner, out = make(on('forward', 'patient', 'untried', 'seek', 'passed'), target="P2", timeout_ms=100)
+    for i, sees in enumerate(((0, 0, 1, 1),) + ((0, 0, 0, 1),) * 12):
+        learner.on_sensors(10 * i, adc(*sees))
+    assert [(e.rule, e.sign, e.word) for e in _examples(out)] == [(5, Sign.NEG, r(0, 0, 1, 1))]

@@ -235,9 +235,10 @@ def test_wrong_image_size_is_bad_image(size):
 OUT_OF_RANGE = [
     # (name, offset, struct format, value, text the message must name)
     ("boot_mode 4", 7, "<B", 4, "boot_mode"),
-    ("features bit 37", 8, "<Q", 1 << 37, "features"),
+    ("features bit 38", 8, "<Q", 1 << 38, "features"),
     ("features bit 63", 8, "<Q", 1 << 63, "features"),
     ("away without patient", 8, "<Q", 1 << 31, "patient"),
+    ("passed without patient", 8, "<Q", 1 << 37, "patient"),
     ("inward without strict", 8, "<Q", 1 << 32, "strict"),
     ("chase without strict", 8, "<Q", 1 << 33, "strict"),
     ("vertex without strict", 8, "<Q", 1 << 34, "strict"),
@@ -304,7 +305,7 @@ def test_patch_back_to_valid_is_accepted():
 
 BAD_CONFIGS = [
     ("boot_mode", dict(boot_mode=4)),
-    ("features", dict(features=1 << 37)),
+    ("features", dict(features=1 << 38)),
     ("features", dict(features=1 << 64)),
     ("needs", dict(features=1 << 7)),
     ("conflict", dict(conflict=-1)),
