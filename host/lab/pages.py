@@ -313,8 +313,9 @@ def learning_goals(plan: Plan, runs: dict[str, list[dict[str, Any]]]) -> list[tu
                  LAP_RATIO_AT_MOST, True, "{:.2f}")
         done = sum(s["within_two_laps"] for s in main.values())
         total = sum(s["runs"] for s in main.values())
+        # One decimal: a whole percent would show 538 of 600 as the 90% it misses.
         goals.append(("training complete within two laps, of all those runs", f"at least {COMPLETE_AT_LEAST:.0%}",
-                      f"{done} of {total} ({done / total:.0%})", done >= COMPLETE_AT_LEAST * total))
+                      f"{done} of {total} ({done / total:.1%})", done >= COMPLETE_AT_LEAST * total))
     new = cells("generalisation", lambda t, tr: not (t in PAPER_TARGETS and tr in tracks))
     if new:
         good = sum(s["good"] for s in new.values())

@@ -60,7 +60,11 @@ def test_the_controls_the_laps_the_set_never_tuned_on_and_the_teacher_can_each_s
         "untrained control (training cut to 0.01 s) good"] == ("1 of 20", False)
     rec = [run(t, complete=i % 4 != 0) for t in PAPER_TARGETS for i in range(20)]
     assert verdicts(studies(recommended=rec))["training complete within two laps, of all those runs"] == \
-        ("30 of 40 (75%)", False)
+        ("30 of 40 (75.0%)", False)
+    # Short of the bound by less than a whole percent: the figure shown does not reach it.
+    rec = [run(t, complete=not (t == "P2" and i < 21)) for t in PAPER_TARGETS for i in range(100)]
+    assert verdicts(studies(recommended=rec))["training complete within two laps, of all those runs"] == \
+        ("179 of 200 (89.5%)", False)
     new = [run("P3", track="hairpin", good=i >= 3) for i in range(20)]
     measured, met = verdicts(studies(generalisation=new))["good, each track and target never tuned on"]
     assert measured.startswith("85% (P3, hairpin)") and not met
