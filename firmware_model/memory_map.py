@@ -44,8 +44,9 @@ LEARNER_STATE = 16
 #: Variant passed: the states a pivot held on its way to the target passed, a word
 #: each, and their count; and their copy while the hold's verdict waits a tick
 #: (settle).  Only states with the line on one half of the row count, and a half has
-#: three: sensor 1, 2 or both (3, 4 or both); the memory pairs do not change within a
-#: half (the line is in sight, on one side).
+#: three patterns: sensor 1, 2 or both (3, 4 or both).  The sighted pair holds while the
+#: line is in sight, and the side pair names that half, so the default's states do not
+#: pass more; a fourth state of another composition is not noted, in the C build alike.
 PASSED_STATES = 3
 PASSED_STATE = 2 * (PASSED_STATES * WORD_BYTES + 1)
 #: Sensor hysteresis state: one "sees" flag per sensor.
