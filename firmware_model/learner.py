@@ -221,6 +221,11 @@ class Learner:
         self.last_seen = 0
         self.sighted = False
 
+    def _hold(self, s: int, action: int, t_ms: int, source: int) -> None:
+        """Hold ``action``, begun in S, until S changes or the timeout (it has passed nothing yet)."""
+        self.hold_s, self.hold_action, self.hold_t0, self.hold_source = s, action, t_ms, source
+        self.on_way = []
+
     def _clear_hold(self) -> None:
         self.hold_s = NONE
         self.hold_action = 0
@@ -268,9 +273,7 @@ class Learner:
             return self._drive(t_ms, action, Source.HYPOTHESIS)
         self.unknown_states += 1
         action = self.draw(s)
-        self.hold_s, self.hold_action, self.hold_t0 = s, action, t_ms
-        self.on_way = []
-        self.hold_source = Source.RANDOM
+        self._hold(s, action, t_ms, Source.RANDOM)
         return self._drive(t_ms, action, Source.RANDOM)
 
     def _approach(self, t_ms: int, s: int) -> Drive | None:
@@ -355,9 +358,7 @@ class Learner:
 
     def _closed(self, s: int, action: int, t_ms: int) -> None:
         """Variant ``closed``: the outcome of a rule's action is judged too: hold it like a draw."""
-        self.hold_s, self.hold_action, self.hold_t0 = s, action, t_ms
-        self.on_way = []
-        self.hold_source = Source.HYPOTHESIS
+        self._hold(s, action, t_ms, Source.HYPOTHESIS)
 
     def _remember(self, s: int) -> None:
         """Keep what the memory pairs and the reflex read from earlier ticks."""
