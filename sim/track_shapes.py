@@ -125,9 +125,12 @@ UNTUNED: dict[str, Callable[[], Track]] = {
 #: Tracks to tune on, so that the set above stays blind: sharp corners too, of other
 #: angles and widths (examples/tracks/).  A variant chosen on the built-in tracks alone
 #: gained there and lost on the zigzags above (docs/djsm.md, *What `fleeting` does*).
+#: The third has a narrow line: no track to tune on had one when the set above turned
+#: ``passed`` down on its 15 mm line (*Why `memory_v14` is bad on a narrow line*).
 TUNING: dict[str, Callable[[], Track]] = {
     "zigzag30_w22mm": lambda: zigzag(30, 0.022),
     "zigzag75_w18mm": lambda: zigzag(75, 0.018),
+    "zigzag50_w16mm": lambda: zigzag(50, 0.016),
 }
 
 
