@@ -161,6 +161,7 @@ class Learner:
         self.seek = features.seek
         self.blind = features.blind
         self.passed = features.passed
+        self.grounded = features.grounded
         #: Variant passed: the states the hold passed on its way to the target, with the
         #: line on the half its pivot turns to only (at most PASSED_STATES).
         self.on_way: list[int] = []
@@ -677,7 +678,7 @@ class Learner:
         """Rules 1-4: S changed from s0 to s1 while ``action`` was held, passing the
         states ``way`` on its way (variant ``passed``): they share rule 2's verdict."""
         t0, t1 = self.target(s0), self.target(s1)
-        if not t0 and t1:
+        if not t0 and t1 and self._grounded():
             for passed in way:
                 self._store(Sign.POS, make_word(passed, action), 2, t_ms)
         if not t0:
@@ -688,6 +689,16 @@ class Learner:
             bad = self.strict and not self._following_the_turn(action, s0, s1)
             rule, sign = 3, Sign.NEG if bad else Sign.POS
         self._store(sign, make_word(s0, action), rule, t_ms)
+
+    def _grounded(self) -> bool:
+        """Variant ``grounded``: whether P(+) holds an example of the lost state after the
+        line was seen (whatever the other memory pair says), so that the states passed
+        may share a verdict; always True without the switch."""
+        if not self.grounded:
+            return True
+        seen = memory_pair(self.sighted_pair, True)
+        mask = S_MASK | seen | memory_pair(self.sighted_pair, False)
+        return any((w >> C_BITS) & mask == LINE_LOST | seen for w in self.kb.examples(Sign.POS))
 
     def _following_the_turn(self, action: int, s0: int, s1: int) -> bool:
         """Variants ``inward``, ``chase`` and ``vertex``: whether a pivot that left the

@@ -154,6 +154,12 @@ class Features:
     #: from "sensors 3 and 4"): the same move from there got there.  Such a state passed
     #: under a hold is otherwise never answered, and is drawn when met a lap later.
     passed: bool = False
+    #: With ``passed`` and ``sighted``: the states passed share the verdict only once
+    #: P(+) holds an example of the lost state after the line was seen.  A pivot that
+    #: gets through a corner answers its single-sensor states, and a first lap that then
+    #: never loses the line never backs up to learn the way back; with the nearest rule
+    #: standing in for it, the robot drives F off a narrow line where it loses it later.
+    grounded: bool = False
 
 
 FORWARD_MOVES = (Action.F, Action.L, Action.R)
@@ -205,4 +211,5 @@ def features_of(bits: int) -> Features:
         seek=_on(bits, "seek"),
         blind=_on(bits, "blind"),
         passed=_on(bits, "passed"),
+        grounded=_on(bits, "grounded"),
     )

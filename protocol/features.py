@@ -98,6 +98,9 @@ FEATURES: tuple[FeatureBit, ...] = (
                             "learned where the line was in sight that is general enough to be embedded there"),
     FeatureBit(37, "passed", "a pivot held on its way to the target that gets there is good too in the states "
                              "it passed where the line was on the half it turns to only", ("patient",)),
+    FeatureBit(38, "grounded", "passed shares a verdict only once the lost state after the line was seen has "
+                               "a (+)example: a first lap that meets no loss learns no way back",
+               ("passed", "sighted")),
 )
 
 #: The memory pairs a variant's state carries, in word order (pair 1 first).

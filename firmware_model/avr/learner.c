@@ -577,13 +577,29 @@ static bool following_the_turn(uint8_t action, uint16_t s0, uint16_t s1)
     return on(FEAT_INWARD) && within_half(seen_mask((uint8_t)s1), turned_to(action));
 }
 
+/* Variant grounded: whether P(+) holds an example of the lost state after the line was
+ * seen (whatever the other memory pair says), so that the states passed may share a
+ * verdict; always true without the switch. */
+static bool grounded(void)
+{
+    if (!on(FEAT_GROUNDED))
+        return true;
+    uint16_t seen = memory_pair(st.sighted_pair, true);
+    uint16_t mask = 0xFF | seen | memory_pair(st.sighted_pair, false);
+    const table_t *ex = kb_examples(SIGN_POS);
+    for (uint16_t i = 0; i < ex->count; i++)
+        if ((WORD_STATE(ex->w[i]) & mask) == (LINE_LOST | seen))
+            return true;
+    return false;
+}
+
 /* Rules 1-4: S changed from s0 to s1 while `action` was held, passing the n states
  * `way` on its way (variant passed): they share rule 2's verdict. */
 static void classify(uint16_t s0, uint8_t action, uint16_t s1, uint32_t t_ms, const uint16_t *way, uint8_t n)
 {
     bool t0 = target(s0), t1 = target(s1);
     uint8_t rule, sign;
-    if (!t0 && t1) {
+    if (!t0 && t1 && grounded()) {
         for (uint8_t i = 0; i < n; i++)
             store(SIGN_POS, make_word(way[i], action), 2, t_ms, true);
     }

@@ -261,3 +261,9 @@ register("memory_v14", ("forward", "closed", "strict", "ban", "goal", "analogy",
                         "spent", "toward", "away", "inward", "chase", "vertex", "seek", "blind", "passed"),
          "memory_v13 with a pivot that reaches the target good in the states it passed on its way: "
          "one passed under a hold is otherwise met a lap later, unknown")
+register("memory_v15", ("forward", "closed", "strict", "ban", "goal", "analogy", "cases", "untried", "exact",
+                        "retreat", "sighted", "patient", "steady", "brief", "ahead", "revise", "astern", "settle",
+                        "spent", "toward", "away", "inward", "chase", "vertex", "seek", "blind", "passed",
+                        "grounded"),
+         "memory_v14 with the states passed sharing a verdict only once the lost state has a way back: "
+         "a first lap that never loses the line otherwise learns none")

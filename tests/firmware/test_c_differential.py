@@ -169,6 +169,9 @@ OTHERS = [
     # A pivot good in the states it passed on its way: the case's knowledge base changes
     # with it in its 600 ticks.
     ("memory_v13+passed", ConflictPolicy.SPECIFIC, "P3"),
+    # The states passed sharing the verdict only once the lost state has a way back: the
+    # case's knowledge base is not memory_v14's.
+    ("memory_v14+grounded", ConflictPolicy.SPECIFIC, "P3"),
 ]
 
 

@@ -832,3 +832,26 @@ def test_passed_makes_a_pivot_good_in_the_states_it_passed_on_its_half() -> None
     for i, sees in enumerate(((0, 0, 1, 1),) + ((0, 0, 0, 1),) * 12):
         learner.on_sensors(10 * i, adc(*sees))
     assert [(e.rule, e.sign, e.word) for e in _examples(out)] == [(5, Sign.NEG, r(0, 0, 1, 1))]
+
+
+def test_grounded_shares_the_passed_states_verdict_only_once_the_lost_state_has_a_way_back() -> None:
+    seen = memory_pair(1, True)  # sighted is the only memory pair: the line was seen
+    word = lambda action, *sees: make_word(sensor_vector(sees) | seen, action)  # noqa: E731
+    way_back = word(Action.B, 0, 0, 0, 0)
+    # R drawn in "sensors 3 and 4" and held to "sensors 2 and 3", as in the test above.
+    right = ((0, 0, 1, 1), (0, 0, 0, 1), (0, 0, 0, 0), (0, 0, 1, 0), (0, 1, 1, 0))
+    shared = {word(Action.R, 0, 0, 1, 1), word(Action.R, 0, 0, 0, 1), word(Action.R, 0, 0, 1, 0)}
+    base = ('forward', 'retreat', 'sighted', 'patient', 'untried', 'seek', 'settle', 'passed')
+    for features, known, stored in (
+            (base, (), shared),  # passed alone shares the verdict at once
+            ((*base, 'grounded'), (), {word(Action.R, 0, 0, 1, 1)}),  # no way back learned yet
+            ((*base, 'grounded'), (way_back,), shared | {way_back}),
+            # A way back from the lost state before the line was seen is not one after it.
+            ((*base, 'grounded'), (make_word(sensor_vector((0, 0, 0, 0)) | memory_pair(1, False), Action.F),),
+             {word(Action.R, 0, 0, 1, 1), make_word(sensor_vector((0, 0, 0, 0)) | memory_pair(1, False), Action.F)})):
+        learner, out = make(on(*features), target="P2")
+        for w in known:
+            learner.kb.add_example(Sign.POS, w)
+        for i, sees in enumerate(right + (right[-1],)):  # one tick more: settle judges a tick late
+            learner.on_sensors(10 * i, adc(*sees))
+        assert set(learner.kb.examples(Sign.POS)) == stored, features

@@ -235,10 +235,11 @@ def test_wrong_image_size_is_bad_image(size):
 OUT_OF_RANGE = [
     # (name, offset, struct format, value, text the message must name)
     ("boot_mode 4", 7, "<B", 4, "boot_mode"),
-    ("features bit 38", 8, "<Q", 1 << 38, "features"),
+    ("features bit 39", 8, "<Q", 1 << 39, "features"),
     ("features bit 63", 8, "<Q", 1 << 63, "features"),
     ("away without patient", 8, "<Q", 1 << 31, "patient"),
     ("passed without patient", 8, "<Q", 1 << 37, "patient"),
+    ("grounded without passed", 8, "<Q", 1 << 38 | 1 << 19 | 1 << 8, "passed"),
     ("inward without strict", 8, "<Q", 1 << 32, "strict"),
     ("chase without strict", 8, "<Q", 1 << 33, "strict"),
     ("vertex without strict", 8, "<Q", 1 << 34, "strict"),
@@ -305,7 +306,7 @@ def test_patch_back_to_valid_is_accepted():
 
 BAD_CONFIGS = [
     ("boot_mode", dict(boot_mode=4)),
-    ("features", dict(features=1 << 38)),
+    ("features", dict(features=1 << 39)),
     ("features", dict(features=1 << 64)),
     ("needs", dict(features=1 << 7)),
     ("conflict", dict(conflict=-1)),
