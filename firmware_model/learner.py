@@ -678,7 +678,7 @@ class Learner:
         """Rules 1-4: S changed from s0 to s1 while ``action`` was held, passing the
         states ``way`` on its way (variant ``passed``): they share rule 2's verdict."""
         t0, t1 = self.target(s0), self.target(s1)
-        if not t0 and t1 and self._grounded():
+        if not t0 and t1 and way and self._grounded():
             for passed in way:
                 self._store(Sign.POS, make_word(passed, action), 2, t_ms)
         if not t0:

@@ -41,6 +41,7 @@ static struct {
 #define LEFT_HALF   0x03       /* away, inward, chase, vertex, seek: seen-mask bits of sensors 1, 2 */
 #define RIGHT_HALF  0x0C       /* ... of sensors 3 and 4 */
 #define STATE_MASK  0x0FFF     /* a word's state: 8 sensor bits, then 2 memory pairs */
+#define S_MASK      0x00FF     /* ... of which the sensor bits */
 #define SEEN_BITS   0x0F
 #define SIDE_HELD   0x10
 #define GREW_L      0x20
@@ -585,7 +586,7 @@ static bool grounded(void)
     if (!on(FEAT_GROUNDED))
         return true;
     uint16_t seen = memory_pair(st.sighted_pair, true);
-    uint16_t mask = 0xFF | seen | memory_pair(st.sighted_pair, false);
+    uint16_t mask = S_MASK | seen | memory_pair(st.sighted_pair, false);
     const table_t *ex = kb_examples(SIGN_POS);
     for (uint16_t i = 0; i < ex->count; i++)
         if ((WORD_STATE(ex->w[i]) & mask) == (LINE_LOST | seen))
@@ -599,7 +600,7 @@ static void classify(uint16_t s0, uint8_t action, uint16_t s1, uint32_t t_ms, co
 {
     bool t0 = target(s0), t1 = target(s1);
     uint8_t rule, sign;
-    if (!t0 && t1 && grounded()) {
+    if (!t0 && t1 && n && grounded()) {
         for (uint8_t i = 0; i < n; i++)
             store(SIGN_POS, make_word(way[i], action), 2, t_ms, true);
     }
