@@ -811,13 +811,17 @@ def _good_after_a_patient_pivot(variant: int, path: tuple[tuple[int, int, int, i
     return {e.word for e in _examples(out) if e.sign == Sign.POS}
 
 
+#: R drawn in "sensors 3 and 4", held through "sensor 4 alone", the lost state and
+#: "sensor 3 alone" (all off P2) to "sensors 2 and 3", on the target.
+_PIVOT_RIGHT = ((0, 0, 1, 1), (0, 0, 0, 1), (0, 0, 0, 0), (0, 0, 1, 0), (0, 1, 1, 0))
+
+
 def test_passed_makes_a_pivot_good_in_the_states_it_passed_on_its_half() -> None:
     r = lambda *sees: make_word(sensor_vector(sees), Action.R)  # noqa: E731
     l = lambda *sees: make_word(sensor_vector(sees), Action.L)  # noqa: E731
-    # R drawn in "sensors 3 and 4", held through "sensor 4 alone", the lost state and
-    # "sensor 3 alone" (all off the target) to "sensors 2 and 3": the states with the line
-    # on the right half only share the verdict; the lost state says nothing of a half.
-    right = ((0, 0, 1, 1), (0, 0, 0, 1), (0, 0, 0, 0), (0, 0, 1, 0), (0, 1, 1, 0))
+    # The states with the line on the right half only share the verdict; the lost state
+    # says nothing of a half.
+    right = _PIVOT_RIGHT
     for settle in ((), ('settle',)):
         base = ('forward', 'patient', 'untried', 'seek', *settle)
         assert _good_after_a_patient_pivot(on(*base), right) == {r(0, 0, 1, 1)}, settle
@@ -838,8 +842,7 @@ def test_grounded_shares_the_passed_states_verdict_only_once_the_lost_state_has_
     seen = memory_pair(1, True)  # sighted is the only memory pair: the line was seen
     word = lambda action, *sees: make_word(sensor_vector(sees) | seen, action)  # noqa: E731
     way_back = word(Action.B, 0, 0, 0, 0)
-    # R drawn in "sensors 3 and 4" and held to "sensors 2 and 3", as in the test above.
-    right = ((0, 0, 1, 1), (0, 0, 0, 1), (0, 0, 0, 0), (0, 0, 1, 0), (0, 1, 1, 0))
+    right = _PIVOT_RIGHT
     shared = {word(Action.R, 0, 0, 1, 1), word(Action.R, 0, 0, 0, 1), word(Action.R, 0, 0, 1, 0)}
     base = ('forward', 'retreat', 'sighted', 'patient', 'untried', 'seek', 'settle', 'passed')
     for features, known, stored in (
