@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 from types import ModuleType
@@ -15,6 +16,9 @@ from host.outputs import check_outputs
 #: The subcommands, each the module ``host.commands.NAME``, in the order of ``djsm --help``.
 COMMANDS = ("run", "sweep", "variants", "bench", "firmware", "config", "flash", "kb", "replay", "report", "view",
             "evaluate", "baseline", "results", "vport", "verdicts")
+
+#: The exit status of a command whose reader closed the pipe: a shell's for a SIGPIPE (128 + 13).
+BROKEN_PIPE_EXIT = 141
 
 
 def command_module(name: str) -> ModuleType:
@@ -53,6 +57,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"djsm {args.command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # The reader left (``djsm variants | head``): what is left unprinted has no reader.
+        # Python flushes stdout again at exit, so it goes to the null device, not a traceback.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return BROKEN_PIPE_EXIT
 
 
 if __name__ == "__main__":

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import re
 import subprocess
 import sys
@@ -263,3 +264,17 @@ def test_a_command_imports_only_its_own_module() -> None:
     everything = subprocess.run([sys.executable, "-c", code, "--help"], capture_output=True, text=True,
                                 timeout=60, cwd=REPO).stdout.split()
     assert {f"host.commands.{name}" for name in cli.COMMANDS} <= set(everything)  # the help lists them all
+
+
+def test_a_reader_that_leaves_early_gets_no_traceback() -> None:
+    # The pipe's read end is closed before the command prints: every write fails, as
+    # in `djsm variants | head -1` once head has gone.
+    read_end, write_end = os.pipe()
+    os.close(read_end)
+    try:
+        p = subprocess.run([*DJSM, "variants"], stdout=write_end, stderr=subprocess.PIPE, text=True,
+                           timeout=60, stdin=subprocess.DEVNULL)
+    finally:
+        os.close(write_end)
+    assert "Traceback" not in p.stderr and "BrokenPipeError" not in p.stderr, p.stderr
+    assert p.returncode == cli.BROKEN_PIPE_EXIT
