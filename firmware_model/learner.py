@@ -77,6 +77,8 @@ _RIGHT_HALF = 0b1100
 #: The half of the row a pivot turns to (inward, chase) and the one it turns away from (away).
 _TURNED_TO = {Action.L: _LEFT_HALF, Action.R: _RIGHT_HALF}
 _TURNED_FROM = {Action.L: _RIGHT_HALF, Action.R: _LEFT_HALF}
+#: The moves that turn the robot about its axle (variant carry).
+_PIVOTS = (Action.L, Action.R)
 
 
 def _within_half(seen: int, half: int) -> bool:
@@ -162,6 +164,9 @@ class Learner:
         self.blind = features.blind
         self.passed = features.passed
         self.grounded = features.grounded
+        self.carry = features.carry
+        #: The move driven at the last tick (variant carry; 0: none since the mode began).
+        self.last_action = 0
         #: Variant passed: the states the hold passed on its way to the target, with the
         #: line on the half its pivot turns to only (at most PASSED_STATES).
         self.on_way: list[int] = []
@@ -210,6 +215,7 @@ class Learner:
         self.last_seen = 0
         self.sighted = False
         self.waiting_home = False
+        self.last_action = 0
         self.emit(Event(t_ms, EventKind.MODE, 0, mode, 0))
 
     def homed(self) -> None:
@@ -485,6 +491,7 @@ class Learner:
 
     def _drive(self, t_ms: int, action: int, source: int) -> Drive:
         left, right = self.pwm[action]
+        self.last_action = action
         return Drive(t_ms, action, left, right, source)
 
     # --- DJSM -------------------------------------------------------------------
@@ -606,7 +613,7 @@ class Learner:
         if self.untried and self.mode == Mode.LEARN_RL:
             tried = self._exact_bits(Sign.POS, s) | self._exact_bits(Sign.NEG, s)
             fresh = [a for a in moves if not tried & action_bit(a)]
-            turn = self._toward(s, fresh) or self._seek(s, fresh)
+            turn = self._toward(s, fresh) or self._seek(s, fresh) or self._carry(s, fresh)
             if turn:
                 return turn
             if self._ahead(s, fresh):
@@ -656,6 +663,16 @@ class Learner:
         turn = (Action.L if _within_half(seen, _LEFT_HALF)
                 else Action.R if _within_half(seen, _RIGHT_HALF) else 0)
         return turn if turn in fresh else 0
+
+    def _carry(self, s: int, fresh: Sequence[int]) -> int:
+        """Variant ``carry``: in a state on the target where three or more sensors see the
+        line, the pivot driven at the last tick, first among the untried moves ``fresh``
+        (0: none).  The row is on a segment that lies across it, at a corner, and the pivot
+        that brought it there is following the turn: F would drive across the segment."""
+        if not self.carry or not self.target(s) or _popcount(seen_mask(s)) < 3:
+            return 0
+        turn = self.last_action
+        return turn if turn in _PIVOTS and turn in fresh else 0
 
     def _astern(self, s: int, fresh: Sequence[int]) -> bool:
         """Variant ``astern``: lost after the line was seen, B is drawn first among the

@@ -160,6 +160,12 @@ class Features:
     #: never loses the line never backs up to learn the way back; with the nearest rule
     #: standing in for it, the robot drives F off a narrow line where it loses it later.
     grounded: bool = False
+    #: With ``untried``: in a state on the target where three or more sensors see the
+    #: line, the pivot (L or R) driven at the last tick is the first untried move drawn.
+    #: A narrow line covers three sensors only where a segment lies across the row, at a
+    #: corner; a pivot that brought the row there is following the turn, and F, which
+    #: ``ahead`` tries first, drives across the segment and off the line.
+    carry: bool = False
 
 
 FORWARD_MOVES = (Action.F, Action.L, Action.R)
@@ -212,4 +218,5 @@ def features_of(bits: int) -> Features:
         blind=_on(bits, "blind"),
         passed=_on(bits, "passed"),
         grounded=_on(bits, "grounded"),
+        carry=_on(bits, "carry"),
     )

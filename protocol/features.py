@@ -101,6 +101,9 @@ FEATURES: tuple[FeatureBit, ...] = (
     FeatureBit(38, "grounded", "passed shares a verdict only once the lost state after the line was seen has "
                                "a (+)example: a first lap that meets no loss learns no way back",
                ("passed", "sighted")),
+    FeatureBit(39, "carry", "on the target, where three or more sensors see the line, the pivot driven at the "
+                            "last tick is the first of the untried moves drawn: it is following a turn onto a "
+                            "segment that lies across the row", ("untried",)),
 )
 
 #: The memory pairs a variant's state carries, in word order (pair 1 first).

@@ -198,7 +198,8 @@
 #define FEAT_BLIND                   (1ULL << 36)  /* no sensor sees the line: only a (+)hypothesis of that state decides, not a rule learned where the line was in sight that is general enough to be embedded there */
 #define FEAT_PASSED                  (1ULL << 37)  /* a pivot held on its way to the target that gets there is good too in the states it passed where the line was on the half it turns to only */
 #define FEAT_GROUNDED                (1ULL << 38)  /* passed shares a verdict only once the lost state after the line was seen has a (+)example: a first lap that meets no loss learns no way back */
-#define FEAT_KNOWN_MASK              0x0000007FFFFFFFFFULL
+#define FEAT_CARRY                   (1ULL << 39)  /* on the target, where three or more sensors see the line, the pivot driven at the last tick is the first of the untried moves drawn: it is following a turn onto a segment that lies across the row */
+#define FEAT_KNOWN_MASK              0x000000FFFFFFFFFFULL
 /* {switch, any of these}: one row per need of a switch ("a|b": either will do);
  * an image with a switch and none of the switches of one of its rows is refused. */
 #define FEATURE_NEEDS_TABLE \
@@ -223,9 +224,10 @@
     {FEAT_SEEK, 0x0000000000002000ULL}, \
     {FEAT_PASSED, 0x0000000000000100ULL}, \
     {FEAT_GROUNDED, 0x0000002000000000ULL}, \
-    {FEAT_GROUNDED, 0x0000000000080000ULL} \
+    {FEAT_GROUNDED, 0x0000000000080000ULL}, \
+    {FEAT_CARRY, 0x0000000000002000ULL} \
 
-#define FEATURE_NEEDS_COUNT          22
+#define FEATURE_NEEDS_COUNT          23
 
 /* --- DJSM runtime constants (firmware_model/learner.py, rng.py) --- */
 #define CROSSING_GAP_MS              100

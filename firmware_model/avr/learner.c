@@ -34,6 +34,7 @@ static struct {
     uint16_t way[MM_PASSED_STATES];  /* with the line on the half its pivot turns to only */
     uint8_t passing_way_n;     /* ... and those of the move whose verdict waits (settle) */
     uint16_t passing_way[MM_PASSED_STATES];
+    uint8_t last_action;       /* variant carry: the move driven at the last tick; 0: none since the mode began */
 } st;
 
 #define LINE_LOST   0xAA       /* every sensor "does not see": 10 10 10 10 */
@@ -221,6 +222,7 @@ void learner_init(const config_t *cfg)
     clear_hold();
     clear_passing();
     st.waiting_home = false;
+    st.last_action = 0;
 }
 
 void learner_set_mode(uint8_t mode, uint32_t t_ms)
@@ -234,6 +236,7 @@ void learner_set_mode(uint8_t mode, uint32_t t_ms)
     st.last_seen = 0;
     st.sighted = false;
     st.waiting_home = false;
+    st.last_action = 0;
     emit_event(t_ms, EV_MODE, 0, mode, 0);
 }
 
@@ -250,6 +253,7 @@ void learner_homed(void)
 
 static decision_t drive(uint8_t action, uint8_t source)
 {
+    st.last_action = action;
     decision_t d = {action, source};
     return d;
 }
@@ -473,6 +477,18 @@ static bool spent(uint16_t s, const uint8_t *mv, uint8_t n, uint8_t invalid)
     return true;
 }
 
+/* Variant carry: in a state on the target where three or more sensors see the line,
+ * the pivot driven at the last tick is drawn first among the untried moves (0: none).
+ * The row is on a segment that lies across it, at a corner, and the pivot that
+ * brought it there is following the turn: F would drive across the segment. */
+static uint8_t carry(uint16_t s, const uint8_t *fresh, uint8_t k)
+{
+    if (!on(FEAT_CARRY) || !target(s) || popcount8(seen_mask((uint8_t)s)) < 3)
+        return 0;
+    uint8_t turn = st.last_action;
+    return if_untried(turn == ACT_L || turn == ACT_R ? turn : 0, fresh, k);
+}
+
 /* Variant astern: lost after the line was seen, B is drawn first among the untried
  * moves. */
 static bool astern(uint16_t s, const uint8_t *fresh, uint8_t k)
@@ -510,6 +526,8 @@ static uint8_t draw(uint16_t s)
         uint8_t turn = toward(s, pick, k);
         if (!turn)
             turn = seek(s, pick, k);
+        if (!turn)
+            turn = carry(s, pick, k);
         if (turn)
             return turn;
         if (ahead(s, pick, k))

@@ -267,3 +267,9 @@ register("memory_v15", ("forward", "closed", "strict", "ban", "goal", "analogy",
                         "grounded"),
          "memory_v14 with the states passed sharing a verdict only once the lost state has a way back: "
          "a first lap that never loses the line otherwise learns none")
+register("memory_v16", ("forward", "closed", "strict", "ban", "goal", "analogy", "cases", "untried", "exact",
+                        "retreat", "sighted", "patient", "steady", "brief", "ahead", "revise", "astern", "settle",
+                        "spent", "toward", "away", "inward", "chase", "vertex", "seek", "blind", "passed",
+                        "grounded", "carry"),
+         "memory_v15 with the pivot under way tried first where three or more sensors see the line: "
+         "F, tried first there, drives across a corner's segment and is judged bad a lap later")

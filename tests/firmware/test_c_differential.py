@@ -172,6 +172,9 @@ OTHERS = [
     # The states passed sharing the verdict only once the lost state has a way back: the
     # case's knowledge base is not memory_v14's.
     ("memory_v14+grounded", ConflictPolicy.SPECIFIC, "P3"),
+    # The pivot under way carried on where three or more sensors see the line: the
+    # case's DRIVE frames and knowledge base are not memory_v15's.
+    ("memory_v15+carry", ConflictPolicy.SPECIFIC, "P4"),
 ]
 
 

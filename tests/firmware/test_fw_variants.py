@@ -858,3 +858,36 @@ def test_grounded_shares_the_passed_states_verdict_only_once_the_lost_state_has_
         for i, sees in enumerate(right + (right[-1],)):  # one tick more: settle judges a tick late
             learner.on_sensors(10 * i, adc(*sees))
         assert set(learner.kb.examples(Sign.POS)) == stored, features
+
+
+def _drawn_after(features: int, target: str, before: tuple[int, int, int, int], move: int,
+                 after: tuple[int, int, int, int], seed: int = 1, tried: int = 0) -> tuple[int, int]:
+    """The move and source of the tick in ``after``, unknown, right after a rule (an exact
+    (+)example) drove ``move`` in ``before``; ``tried``: a move with a (-)example in ``after``."""
+    learner, _ = make(features, seed=seed, target=target)
+    learner.kb.add_example(Sign.POS, make_word(sensor_vector(before), move))
+    if tried:
+        learner.kb.add_example(Sign.NEG, make_word(sensor_vector(after), tried))
+    assert learner.on_sensors(0, adc(*before)).action == move
+    drive = learner.on_sensors(10, adc(*after))
+    return drive.action, drive.source
+
+
+def test_carry_goes_on_with_the_pivot_that_brought_three_sensors_onto_the_line() -> None:
+    base = ('forward', 'untried', 'exact', 'ahead')
+    carry, ahead = on(*base, 'carry'), on(*base)
+    # L under a rule in "sensors 1 and 2", then "sensors 1, 2 and 3", unknown, on P2: ahead
+    # tries F first, carry the pivot that was under way; R into "all four" likewise.
+    for before, move, after in (((1, 1, 0, 0), Action.L, (1, 1, 1, 0)), ((0, 0, 1, 1), Action.R, (1, 1, 1, 1)),
+                                ((0, 1, 1, 0), Action.R, (0, 1, 1, 1))):
+        assert _drawn_after(ahead, "P2", before, move, after) == (Action.F, Source.RANDOM)
+        assert _drawn_after(carry, "P2", before, move, after) == (move, Source.RANDOM), (before, after)
+        # Once the pivot has a verdict there, the next untried move comes first, as before.
+        assert _drawn_after(carry, "P2", before, move, after, tried=move) == (Action.F, Source.RANDOM)
+    # F under way, or two sensors seeing: ahead's F.
+    assert _drawn_after(carry, "P2", (0, 1, 1, 0), Action.F, (1, 1, 1, 0)) == (Action.F, Source.RANDOM)
+    assert _drawn_after(carry, "P2", (1, 1, 0, 0), Action.L, (0, 1, 1, 0)) == (Action.F, Source.RANDOM)
+    # Off the target ("sensors 1, 2 and 3" under P4): untried's uniform draw, over seeds
+    # spread across the range (xorshift32's first draw of a small seed is always low).
+    assert {_drawn_after(carry, "P4", (1, 1, 0, 0), Action.L, (1, 1, 1, 0), seed=seed)[0]
+            for seed in range(1, 2**32, 2**27)} == {Action.F, Action.L, Action.R}
