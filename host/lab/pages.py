@@ -36,6 +36,7 @@ def study_summary(runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
     good = sum(r["result"] == "good" for r in runs)
     train_s = [r["training"]["sim_seconds"] for r in runs]
     laps = [r["training"]["laps"] for r in runs]
+    within = sum(r["training"]["complete"] and r["training"]["laps"] <= 2.0 for r in runs)
     return {
         "runs": n,
         "good": good,
@@ -47,7 +48,8 @@ def study_summary(runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "train_s_p90": sorted(train_s)[int(0.9 * (n - 1))] if n else 0.0,
         "laps_median": statistics.median(laps) if n else 0.0,
         "complete": sum(r["training"]["complete"] for r in runs),
-        "within_two_laps": sum(r["training"]["complete"] and r["training"]["laps"] <= 2.0 for r in runs),
+        "within_two_laps": within,
+        "within_two_laps_rate": within / n if n else 0.0,
         "pos_median": statistics.median(len(r["positive"]) for r in runs) if n else 0,
         "neg_median": statistics.median(len(r["negative"]) for r in runs) if n else 0,
         "no_negative": sum(not r["negative"] for r in runs),
@@ -316,6 +318,9 @@ def learning_goals(plan: Plan, runs: dict[str, list[dict[str, Any]]]) -> list[tu
         # One decimal: a whole percent would show 538 of 600 as the 90% it misses.
         goals.append(("training complete within two laps, of all those runs", f"at least {COMPLETE_AT_LEAST:.0%}",
                       f"{done} of {total} ({done / total:.1%})", done >= COMPLETE_AT_LEAST * total))
+        # The goal can be read per cell too, as its other goals are: both are shown.
+        per_cell("training complete within two laps, each of them", main, "within_two_laps_rate",
+                 COMPLETE_AT_LEAST, False, "{:.1%}")
     new = cells("generalisation", lambda t, tr: not (t in PAPER_TARGETS and tr in tracks))
     if new:
         good = sum(s["good"] for s in new.values())

@@ -40,7 +40,7 @@ def verdicts(runs: dict[str, list[dict[str, Any]]]) -> dict[str, tuple[str, bool
 
 def test_every_goal_met_by_runs_that_meet_them() -> None:
     got = verdicts(studies())
-    assert len(got) == 9 and all(met for _, met in got.values()), got
+    assert len(got) == 10 and all(met for _, met in got.values()), got
 
 
 def test_one_cell_under_a_goal_is_a_no_that_names_the_cell() -> None:
@@ -65,6 +65,11 @@ def test_the_controls_the_laps_the_set_never_tuned_on_and_the_teacher_can_each_s
     rec = [run(t, complete=not (t == "P2" and i < 21)) for t in PAPER_TARGETS for i in range(100)]
     assert verdicts(studies(recommended=rec))["training complete within two laps, of all those runs"] == \
         ("179 of 200 (89.5%)", False)
+    # One cell under the bound while all the runs together are over it: the cell says no.
+    rec = [run(t, complete=not (t == "P2" and i < 18)) for t in PAPER_TARGETS for i in range(100)]
+    got = verdicts(studies(recommended=rec))
+    assert got["training complete within two laps, of all those runs"] == ("182 of 200 (91.0%)", True)
+    assert got["training complete within two laps, each of them"] == ("82.0% (P2, ring)", False)
     new = [run("P3", track="hairpin", good=i >= 3) for i in range(20)]
     measured, met = verdicts(studies(generalisation=new))["good, each track and target never tuned on"]
     assert measured.startswith("85% (P3, hairpin)") and not met
