@@ -77,7 +77,7 @@ _RIGHT_HALF = 0b1100
 #: The half of the row a pivot turns to (inward, chase) and the one it turns away from (away).
 _TURNED_TO = {Action.L: _LEFT_HALF, Action.R: _RIGHT_HALF}
 _TURNED_FROM = {Action.L: _RIGHT_HALF, Action.R: _LEFT_HALF}
-#: The moves that turn the robot about its axle (variant carry).
+#: The moves that turn the robot about its axle (variants carry and onward).
 _PIVOTS = (Action.L, Action.R)
 
 
@@ -165,8 +165,11 @@ class Learner:
         self.passed = features.passed
         self.grounded = features.grounded
         self.carry = features.carry
-        #: The move driven at the last tick (variant carry; 0: none since the mode began).
+        self.onward = features.onward
+        #: The move driven at the last tick (variant carry; 0: none since the mode began),
+        #: and whether the knowledge base chose it (variant onward).
         self.last_action = 0
+        self.last_by_rule = False
         #: Variant passed: the states the hold passed on its way to the target, with the
         #: line on the half its pivot turns to only (at most PASSED_STATES).
         self.on_way: list[int] = []
@@ -216,6 +219,7 @@ class Learner:
         self.sighted = False
         self.waiting_home = False
         self.last_action = 0
+        self.last_by_rule = False
         self.emit(Event(t_ms, EventKind.MODE, 0, mode, 0))
 
     def homed(self) -> None:
@@ -278,6 +282,9 @@ class Learner:
                                 or not embedded and learning):
                 self._closed(s, action, t_ms)
             return self._drive(t_ms, action, Source.HYPOTHESIS)
+        if learning and self._onward(s):
+            self._closed(s, self.last_action, t_ms)
+            return self._drive(t_ms, self.last_action, Source.HYPOTHESIS)
         self.unknown_states += 1
         action = self.draw(s)
         self._hold(s, action, t_ms, Source.RANDOM)
@@ -492,6 +499,7 @@ class Learner:
     def _drive(self, t_ms: int, action: int, source: int) -> Drive:
         left, right = self.pwm[action]
         self.last_action = action
+        self.last_by_rule = source == Source.HYPOTHESIS
         return Drive(t_ms, action, left, right, source)
 
     # --- DJSM -------------------------------------------------------------------
@@ -673,6 +681,16 @@ class Learner:
             return 0
         turn = self.last_action
         return turn if turn in _PIVOTS and turn in fresh else 0
+
+    def _onward(self, s: int) -> bool:
+        """Variant ``onward``: whether the pivot a rule drove at the last tick goes on into
+        S, a state on the target where three or more sensors see the line and no rule
+        answers, as that rule's move (not where it has a (-)example).  The turn the
+        knowledge base chose is sweeping the row over a corner's segment: S is a state on
+        its way, not one to draw in."""
+        turn = self.last_action
+        return (self.onward and self.last_by_rule and turn in _PIVOTS and self.target(s)
+                and _popcount(seen_mask(s)) >= 3 and not self._exact_bits(Sign.NEG, s) & action_bit(turn))
 
     def _astern(self, s: int, fresh: Sequence[int]) -> bool:
         """Variant ``astern``: lost after the line was seen, B is drawn first among the

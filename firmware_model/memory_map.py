@@ -37,9 +37,10 @@ WORD_BYTES = 2
 #: recover: never both at once), the last answer of the knowledge base (S 1, action 1),
 #: flags 1 (mode, waiting for home, approaching, tables or mode changed since that
 #: answer, the side where the line was last seen: also memory pair LL of variant side),
-#: and 5 more bits of flags: memory pair HH of variant sighted (the line seen since
-#: home), whether that answer was an embedded rule's or the nearest's, and the move
-#: driven at the last tick (variant carry, 3 bits).  The memory pairs
+#: and 6 more bits of flags: memory pair HH of variant sighted (the line seen since
+#: home), whether that answer was an embedded rule's or the nearest's, the move
+#: driven at the last tick (variant carry, 3 bits) and whether a rule drove it (variant
+#: onward).  The memory pairs
 #: are computed into the state on each tick, not stored: the word is two bytes anyway.
 LEARNER_STATE = 16
 #: Variant passed: the states a pivot held on its way to the target passed, a word

@@ -166,6 +166,14 @@ class Features:
     #: corner; a pivot that brought the row there is following the turn, and F, which
     #: ``ahead`` tries first, drives across the segment and off the line.
     carry: bool = False
+    #: With ``closed``, while learning: in a state on the target where three or more
+    #: sensors see the line and no rule answers, the pivot a rule drove at the last tick
+    #: goes on as that rule's move, held and judged in the state, unless it has a
+    #: (-)example there.  The turn the knowledge base chose sweeps the row over a corner's
+    #: segment for a few ticks ("all four see" under R from "sensors 2, 3 and 4"), a
+    #: state the first lap, driven by draws, may never have shown; drawn there, it is an
+    #: unknown state a lap before the training could be complete.
+    onward: bool = False
 
 
 FORWARD_MOVES = (Action.F, Action.L, Action.R)
@@ -219,4 +227,5 @@ def features_of(bits: int) -> Features:
         passed=_on(bits, "passed"),
         grounded=_on(bits, "grounded"),
         carry=_on(bits, "carry"),
+        onward=_on(bits, "onward"),
     )

@@ -104,6 +104,9 @@ FEATURES: tuple[FeatureBit, ...] = (
     FeatureBit(39, "carry", "on the target, where three or more sensors see the line, the pivot driven at the "
                             "last tick is the first of the untried moves drawn: it is following a turn onto a "
                             "segment that lies across the row", ("untried",)),
+    FeatureBit(40, "onward", "on the target, where three or more sensors see the line and no rule answers, a "
+                             "rule's pivot under way goes on as the rule's move and is judged there: the turn "
+                             "the knowledge base chose sweeps over a corner's segment", ("closed",)),
 )
 
 #: The memory pairs a variant's state carries, in word order (pair 1 first).

@@ -199,7 +199,8 @@
 #define FEAT_PASSED                  (1ULL << 37)  /* a pivot held on its way to the target that gets there is good too in the states it passed where the line was on the half it turns to only */
 #define FEAT_GROUNDED                (1ULL << 38)  /* passed shares a verdict only once the lost state after the line was seen has a (+)example: a first lap that meets no loss learns no way back */
 #define FEAT_CARRY                   (1ULL << 39)  /* on the target, where three or more sensors see the line, the pivot driven at the last tick is the first of the untried moves drawn: it is following a turn onto a segment that lies across the row */
-#define FEAT_KNOWN_MASK              0x000000FFFFFFFFFFULL
+#define FEAT_ONWARD                  (1ULL << 40)  /* on the target, where three or more sensors see the line and no rule answers, a rule's pivot under way goes on as the rule's move and is judged there: the turn the knowledge base chose sweeps over a corner's segment */
+#define FEAT_KNOWN_MASK              0x000001FFFFFFFFFFULL
 /* {switch, any of these}: one row per need of a switch ("a|b": either will do);
  * an image with a switch and none of the switches of one of its rows is refused. */
 #define FEATURE_NEEDS_TABLE \
@@ -225,9 +226,10 @@
     {FEAT_PASSED, 0x0000000000000100ULL}, \
     {FEAT_GROUNDED, 0x0000002000000000ULL}, \
     {FEAT_GROUNDED, 0x0000000000080000ULL}, \
-    {FEAT_CARRY, 0x0000000000002000ULL} \
+    {FEAT_CARRY, 0x0000000000002000ULL}, \
+    {FEAT_ONWARD, 0x0000000000000008ULL} \
 
-#define FEATURE_NEEDS_COUNT          23
+#define FEATURE_NEEDS_COUNT          24
 
 /* --- DJSM runtime constants (firmware_model/learner.py, rng.py) --- */
 #define CROSSING_GAP_MS              100

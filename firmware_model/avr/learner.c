@@ -35,6 +35,7 @@ static struct {
     uint8_t passing_way_n;     /* ... and those of the move whose verdict waits (settle) */
     uint16_t passing_way[MM_PASSED_STATES];
     uint8_t last_action;       /* variant carry: the move driven at the last tick; 0: none since the mode began */
+    bool last_by_rule;         /* variant onward: the knowledge base chose it */
 } st;
 
 #define LINE_LOST   0xAA       /* every sensor "does not see": 10 10 10 10 */
@@ -223,6 +224,7 @@ void learner_init(const config_t *cfg)
     clear_passing();
     st.waiting_home = false;
     st.last_action = 0;
+    st.last_by_rule = false;
 }
 
 void learner_set_mode(uint8_t mode, uint32_t t_ms)
@@ -237,6 +239,7 @@ void learner_set_mode(uint8_t mode, uint32_t t_ms)
     st.sighted = false;
     st.waiting_home = false;
     st.last_action = 0;
+    st.last_by_rule = false;
     emit_event(t_ms, EV_MODE, 0, mode, 0);
 }
 
@@ -254,6 +257,7 @@ void learner_homed(void)
 static decision_t drive(uint8_t action, uint8_t source)
 {
     st.last_action = action;
+    st.last_by_rule = source == SRC_HYPOTHESIS;
     decision_t d = {action, source};
     return d;
 }
@@ -487,6 +491,17 @@ static uint8_t carry(uint16_t s, const uint8_t *fresh, uint8_t k)
         return 0;
     uint8_t turn = st.last_action;
     return if_untried(turn == ACT_L || turn == ACT_R ? turn : 0, fresh, k);
+}
+
+/* Variant onward: whether the pivot a rule drove at the last tick goes on into S, a
+ * state on the target where three or more sensors see the line and no rule answers,
+ * as that rule's move (not where it has a (-)example).  The turn the knowledge base
+ * chose is sweeping the row over a corner's segment: S is a state on its way. */
+static bool onward(uint16_t s)
+{
+    uint8_t turn = st.last_action;
+    return on(FEAT_ONWARD) && st.last_by_rule && (turn == ACT_L || turn == ACT_R) && target(s)
+           && popcount8(seen_mask((uint8_t)s)) >= 3 && !(exact_bits(SIGN_NEG, s) & action_bit(turn));
 }
 
 /* Variant astern: lost after the line was seen, B is drawn first among the untried
@@ -899,6 +914,10 @@ decision_t learner_on_sensors(uint32_t t_ms, const uint16_t adc[4])
                 hold(s, action, t_ms, SRC_HYPOTHESIS);
             return drive(action, SRC_HYPOTHESIS);
         }
+    }
+    if (learning && onward(s)) {
+        hold(s, st.last_action, t_ms, SRC_HYPOTHESIS);  /* judged as the rule's move it is */
+        return drive(st.last_action, SRC_HYPOTHESIS);
     }
     learner.unknown_states++;
     action = draw(s);

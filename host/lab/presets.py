@@ -273,3 +273,10 @@ register("memory_v16", ("forward", "closed", "strict", "ban", "goal", "analogy",
                         "grounded", "carry"),
          "memory_v15 with the pivot under way tried first where three or more sensors see the line: "
          "F, tried first there, drives across a corner's segment and is judged bad a lap later")
+register("memory_v17", ("forward", "closed", "strict", "ban", "goal", "analogy", "cases", "untried", "exact",
+                        "retreat", "sighted", "patient", "steady", "brief", "ahead", "revise", "astern", "settle",
+                        "spent", "toward", "away", "inward", "chase", "vertex", "seek", "blind", "passed",
+                        "grounded", "carry", "onward"),
+         "memory_v16 with a rule's pivot going on, as the rule's move, into a state no rule answers "
+         "where three or more sensors see the line: drawn there, it is unknown a lap before training "
+         "could be complete")

@@ -188,6 +188,26 @@ def test_every_other_switch_and_conflict_policy_answers_as_the_model(variant: st
     assert board[1] == model[1] and board[2] == model[2]
 
 
+#: Switches that act only where a segment lies across the row, at a corner, which the
+#: ring never shows: cases on `corners` instead, long enough to differ from the preset
+#: without the switch.
+ON_CORNERS = [
+    # A rule's pivot going on into "all four see": DRIVE frames of source hypothesis
+    # where memory_v16 draws.
+    ("memory_v16+onward", 4, "P2", 600),
+]
+
+
+@pytest.mark.parametrize("backend", C_BUILDS, indirect=True)
+@pytest.mark.parametrize("variant, seed, target, ticks", ON_CORNERS, ids=[v for v, _, _, _ in ON_CORNERS])
+def test_the_corner_switches_answer_as_the_model(variant: str, seed: int, target: str, ticks: int,
+                                                 backend: str) -> None:
+    model = model_loop(variant, seed, "corners", ConflictPolicy.SPECIFIC, target, train_ticks=ticks)
+    board = closed_loop(backend, variant, seed, "corners", ConflictPolicy.SPECIFIC, target, train_ticks=ticks)
+    assert comparable(board[0], backend) == comparable(model[0], backend)
+    assert board[1] == model[1] and board[2] == model[2]
+
+
 def test_a_short_djsm_run_on_the_avr_writes_the_models_json(tmp_path: Path, avr_built: None) -> None:
     runs = {}
     for where in ("--avr", "--inprocess"):

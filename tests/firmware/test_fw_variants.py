@@ -891,3 +891,41 @@ def test_carry_goes_on_with_the_pivot_that_brought_three_sensors_onto_the_line()
     # spread across the range (xorshift32's first draw of a small seed is always low).
     assert {_drawn_after(carry, "P4", (1, 1, 0, 0), Action.L, (1, 1, 1, 0), seed=seed)[0]
             for seed in range(1, 2**32, 2**27)} == {Action.F, Action.L, Action.R}
+
+
+def test_onward_goes_on_with_a_rules_pivot_into_three_sensors_as_the_rules_move() -> None:
+    base = ('forward', 'closed', 'untried', 'exact', 'ahead', 'carry')
+    onward, carry = on(*base, 'onward'), on(*base)
+    # L under a rule in "sensors 1 and 2", then "sensors 1, 2 and 3", which no rule
+    # answers, on P2: carry draws the pivot (an unknown state), onward drives it as the
+    # rule's move; R into "all four" likewise.
+    for before, move, after in (((1, 1, 0, 0), Action.L, (1, 1, 1, 0)), ((0, 0, 1, 1), Action.R, (1, 1, 1, 1))):
+        assert _drawn_after(carry, "P2", before, move, after) == (move, Source.RANDOM)
+        assert _drawn_after(onward, "P2", before, move, after) == (move, Source.HYPOTHESIS), (before, after)
+        # A (-)example of the pivot there: drawn as without the switch.
+        assert _drawn_after(onward, "P2", before, move, after, tried=move) == (Action.F, Source.RANDOM)
+    # F under way, two sensors seeing, or off the target ("sensors 1, 2 and 3" under P4): drawn.
+    assert _drawn_after(onward, "P2", (0, 1, 1, 0), Action.F, (1, 1, 1, 0)) == (Action.F, Source.RANDOM)
+    assert _drawn_after(onward, "P2", (1, 1, 0, 0), Action.L, (0, 1, 1, 0)) == (Action.F, Source.RANDOM)
+    assert _drawn_after(onward, "P4", (1, 1, 0, 0), Action.L, (1, 1, 1, 0))[1] == Source.RANDOM
+
+
+def test_onward_is_judged_where_it_went_on_and_never_carries_a_draw() -> None:
+    features = on('forward', 'closed', 'untried', 'exact', 'ahead', 'onward')
+    right, all_four, three = (0, 0, 1, 1), (1, 1, 1, 1), (0, 1, 1, 1)
+    learner, out = make(features, target="P2")
+    learner.kb.add_example(Sign.POS, make_word(sensor_vector(right), Action.R))
+    drives = [learner.on_sensors(10 * i, adc(*sees)) for i, sees in enumerate((right, all_four, all_four, three))]
+    assert [(d.action, d.source) for d in drives[:3]] == [(Action.R, Source.HYPOTHESIS)] * 3
+    assert learner.unknown_states == 0
+    # Held from "all four" into "sensors 2, 3 and 4", both on P2: rule 4, a (+)example there.
+    assert (4, Sign.POS, make_word(sensor_vector(all_four), Action.R)) in [
+        (e.rule, e.sign, e.word) for e in _examples(out)]
+    # A pivot drawn into "all four" is not the knowledge base's: the state is drawn.
+    learner, _ = make(features, target="P2")
+    for move in (Action.F, Action.L):  # only R is untried in "sensors 3 and 4"
+        learner.kb.add_example(Sign.NEG, make_word(sensor_vector(right), move))
+    first = learner.on_sensors(0, adc(*right))
+    assert (first.action, first.source) == (Action.R, Source.RANDOM)
+    assert learner.on_sensors(10, adc(*all_four)).source == Source.RANDOM
+    assert learner.unknown_states == 2

@@ -235,7 +235,7 @@ def test_wrong_image_size_is_bad_image(size):
 OUT_OF_RANGE = [
     # (name, offset, struct format, value, text the message must name)
     ("boot_mode 4", 7, "<B", 4, "boot_mode"),
-    ("features bit 40", 8, "<Q", 1 << 40, "features"),
+    ("features bit 41", 8, "<Q", 1 << 41, "features"),
     ("features bit 63", 8, "<Q", 1 << 63, "features"),
     ("away without patient", 8, "<Q", 1 << 31, "patient"),
     ("passed without patient", 8, "<Q", 1 << 37, "patient"),
@@ -245,6 +245,7 @@ OUT_OF_RANGE = [
     ("vertex without strict", 8, "<Q", 1 << 34, "strict"),
     ("seek without untried", 8, "<Q", 1 << 35, "untried"),
     ("carry without untried", 8, "<Q", 1 << 39, "untried"),
+    ("onward without closed", 8, "<Q", 1 << 40, "closed"),
     ("hold without crossing", 8, "<Q", 1 << 17 | 1 << 10, "crossing"),
     ("conflict 4", 16, "<B", 4, "conflict"),
     ("target_table", 17, "<H", 0x1234, "target_table"),
@@ -307,7 +308,7 @@ def test_patch_back_to_valid_is_accepted():
 
 BAD_CONFIGS = [
     ("boot_mode", dict(boot_mode=4)),
-    ("features", dict(features=1 << 40)),
+    ("features", dict(features=1 << 41)),
     ("features", dict(features=1 << 64)),
     ("needs", dict(features=1 << 7)),
     ("conflict", dict(conflict=-1)),
