@@ -30,7 +30,7 @@ from protocol.features import BY_NAME, memory_pairs
 from host.errors import UsageError
 
 #: Where ``default`` points.  Moving it is a decision of the results (docs/results.md).
-DEFAULT_PRESET = "memory_v16"
+DEFAULT_PRESET = "memory_v17"
 #: The name that follows the recommendation.
 DEFAULT = "default"
 #: A preset's name is short enough to read in a table, a title and a usage line.

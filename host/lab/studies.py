@@ -36,7 +36,7 @@ CONTROL_TRAIN_S = 0.01
 #: The presets that drive by a reflex, kept for comparison with the learned lost state.
 REFLEX_PRESETS = ("reflex_v1", "reflex_v2")
 #: The default before the present one (docs/djsm.md says why it moved).
-EARLIER_DEFAULTS = ("memory_v15",)
+EARLIER_DEFAULTS = ("memory_v16",)
 
 
 def ablation_variants(preset: str = DEFAULT_VARIANT) -> tuple[str, ...]:
