@@ -672,12 +672,18 @@ class Learner:
                 else Action.R if _within_half(seen, _RIGHT_HALF) else 0)
         return turn if turn in fresh else 0
 
+    def _across(self, s: int) -> bool:
+        """Variants ``carry`` and ``onward``: whether S is on the target with three or more
+        sensors seeing the line, which a narrow line covers only where a segment lies
+        across the row, at a corner."""
+        return self.target(s) and _popcount(seen_mask(s)) >= 3
+
     def _carry(self, s: int, fresh: Sequence[int]) -> int:
         """Variant ``carry``: in a state on the target where three or more sensors see the
         line, the pivot driven at the last tick, first among the untried moves ``fresh``
         (0: none).  The row is on a segment that lies across it, at a corner, and the pivot
         that brought it there is following the turn: F would drive across the segment."""
-        if not self.carry or not self.target(s) or _popcount(seen_mask(s)) < 3:
+        if not self.carry or not self._across(s):
             return 0
         turn = self.last_action
         return turn if turn in _PIVOTS and turn in fresh else 0
@@ -689,8 +695,8 @@ class Learner:
         knowledge base chose is sweeping the row over a corner's segment: S is a state on
         its way, not one to draw in."""
         turn = self.last_action
-        return (self.onward and self.last_by_rule and turn in _PIVOTS and self.target(s)
-                and _popcount(seen_mask(s)) >= 3 and not self._exact_bits(Sign.NEG, s) & action_bit(turn))
+        return (self.onward and self.last_by_rule and turn in _PIVOTS and self._across(s)
+                and not self._exact_bits(Sign.NEG, s) & action_bit(turn))
 
     def _astern(self, s: int, fresh: Sequence[int]) -> bool:
         """Variant ``astern``: lost after the line was seen, B is drawn first among the

@@ -481,13 +481,21 @@ static bool spent(uint16_t s, const uint8_t *mv, uint8_t n, uint8_t invalid)
     return true;
 }
 
+/* Variants carry and onward: whether S is on the target with three or more sensors
+ * seeing the line, which a narrow line covers only where a segment lies across the
+ * row, at a corner. */
+static bool across(uint16_t s)
+{
+    return target(s) && popcount8(seen_mask((uint8_t)s)) >= 3;
+}
+
 /* Variant carry: in a state on the target where three or more sensors see the line,
  * the pivot driven at the last tick is drawn first among the untried moves (0: none).
  * The row is on a segment that lies across it, at a corner, and the pivot that
  * brought it there is following the turn: F would drive across the segment. */
 static uint8_t carry(uint16_t s, const uint8_t *fresh, uint8_t k)
 {
-    if (!on(FEAT_CARRY) || !target(s) || popcount8(seen_mask((uint8_t)s)) < 3)
+    if (!on(FEAT_CARRY) || !across(s))
         return 0;
     uint8_t turn = st.last_action;
     return if_untried(turn == ACT_L || turn == ACT_R ? turn : 0, fresh, k);
@@ -500,8 +508,8 @@ static uint8_t carry(uint16_t s, const uint8_t *fresh, uint8_t k)
 static bool onward(uint16_t s)
 {
     uint8_t turn = st.last_action;
-    return on(FEAT_ONWARD) && st.last_by_rule && (turn == ACT_L || turn == ACT_R) && target(s)
-           && popcount8(seen_mask((uint8_t)s)) >= 3 && !(exact_bits(SIGN_NEG, s) & action_bit(turn));
+    return on(FEAT_ONWARD) && st.last_by_rule && (turn == ACT_L || turn == ACT_R) && across(s)
+           && !(exact_bits(SIGN_NEG, s) & action_bit(turn));
 }
 
 /* Variant astern: lost after the line was seen, B is drawn first among the untried

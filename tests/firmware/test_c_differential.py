@@ -182,8 +182,13 @@ OTHERS = [
 @pytest.mark.parametrize("variant, conflict, target", OTHERS, ids=[v for v, _, _ in OTHERS])
 def test_every_other_switch_and_conflict_policy_answers_as_the_model(variant: str, conflict: int,
                                                                      target: str, backend: str) -> None:
-    model = model_loop(variant, 4, RING, conflict, target, train_ticks=600)
-    board = closed_loop(backend, variant, 4, RING, conflict, target, train_ticks=600)
+    assert_loops_alike(backend, variant, 4, RING, conflict, target, train_ticks=600)
+
+
+def assert_loops_alike(backend: str, *args: Any, **kwargs: Any) -> None:
+    """The C build's closed loop sends the model's frames and ends with its knowledge base."""
+    model = model_loop(*args, **kwargs)
+    board = closed_loop(backend, *args, **kwargs)
     assert comparable(board[0], backend) == comparable(model[0], backend)
     assert board[1] == model[1] and board[2] == model[2]
 
@@ -202,10 +207,7 @@ ON_CORNERS = [
 @pytest.mark.parametrize("variant, seed, target, ticks", ON_CORNERS, ids=[v for v, _, _, _ in ON_CORNERS])
 def test_the_corner_switches_answer_as_the_model(variant: str, seed: int, target: str, ticks: int,
                                                  backend: str) -> None:
-    model = model_loop(variant, seed, "corners", ConflictPolicy.SPECIFIC, target, train_ticks=ticks)
-    board = closed_loop(backend, variant, seed, "corners", ConflictPolicy.SPECIFIC, target, train_ticks=ticks)
-    assert comparable(board[0], backend) == comparable(model[0], backend)
-    assert board[1] == model[1] and board[2] == model[2]
+    assert_loops_alike(backend, variant, seed, "corners", ConflictPolicy.SPECIFIC, target, train_ticks=ticks)
 
 
 def test_a_short_djsm_run_on_the_avr_writes_the_models_json(tmp_path: Path, avr_built: None) -> None:
